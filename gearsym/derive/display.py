@@ -1,0 +1,178 @@
+"""Human-readable views of a :class:`~gearsym.derive.pipeline.DerivedModel`.
+
+Text for a terminal, LaTeX for Jupyter and the docs, and a JSON-ready dict.
+Equations are shown in second-order form with like terms gathered: each
+term is a factored parameter coefficient times a product of states,
+excitations and the mesh functions ``f``/``g``.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from typing import TYPE_CHECKING, Any
+
+import sympy as sp
+
+from gearsym._version import __version__
+from gearsym.derive.blocks import REGION_TEXT, REGIONS
+
+if TYPE_CHECKING:
+    from gearsym.derive.pipeline import DerivedModel
+
+
+def arrange(expr: sp.Expr, params: set[sp.Symbol]) -> sp.Expr:
+    """Gather the terms of ``expr`` by their non-parameter part, with factored coefficients."""
+    buckets: dict[sp.Expr, list[sp.Expr]] = defaultdict(list)
+    for term in sp.Add.make_args(sp.expand(expr)):
+        coeff, rest = [], []
+        for factor in sp.Mul.make_args(term):
+            (coeff if factor.free_symbols <= params else rest).append(factor)
+        buckets[sp.Mul(*rest)].append(sp.Mul(*coeff))
+    out = []
+    for rest, coeffs in buckets.items():
+        c = sp.factor(sp.Add(*coeffs))
+        if c != 0:
+            out.append(c * rest)
+    return sp.Add(*out)
+
+
+def _prime(model: "DerivedModel") -> str:
+    return "'" if not model.dimensional else "_dot"
+
+
+def _law_lines(model: "DerivedModel", latex: bool) -> list[tuple[str, str]]:
+    """``(lhs, rhs)`` definitions of f and g for each mesh."""
+    rows = []
+    d = sp.Symbol("delta")
+    for law in model.second_order.laws:
+        cond = law.conditions(d)
+        fparts, gparts = [], []
+        for region in REGIONS:
+            f, g = law.branches(region, d)
+            c = cond[region]
+            text = sp.latex(c) if latex else str(c)
+            fparts.append((f, text, region))
+            gparts.append((g, text, region))
+        for name, parts in ((law.f.__name__, fparts), (law.g.__name__, gparts)):
+            if len({p[0] for p in parts}) == 1:
+                rhs = sp.latex(parts[0][0]) if latex else str(parts[0][0])
+            elif latex:
+                rhs = r"\begin{cases} " + r" \\ ".join(f"{sp.latex(v)} & {c}" for v, c, _ in parts) + r" \end{cases}"
+            else:
+                rhs = "; ".join(f"{v} if {c} ({REGION_TEXT[r]})" for v, c, r in parts)
+            rows.append((f"{name}(delta)" if not latex else rf"{sp.latex(sp.Function(name)(d))}", rhs))
+        rows.append(("delta_" + law.name if not latex else rf"\delta_{{{law.name}}}",
+                     sp.latex(law.deflection) if latex else str(law.deflection)))
+    return rows
+
+
+def _equation_rows(model: "DerivedModel"):
+    eq = model.second_order
+    params = set(model.equations.params)
+    for c, acc in zip(eq.coordinates, eq.accelerations):
+        yield c, arrange(acc, params)
+
+
+def as_text(model: "DerivedModel") -> str:
+    """The derived model as plain text for a terminal."""
+    eq = model.second_order
+    tvar = "tau" if not model.dimensional else "t"
+    mark = "''" if not model.dimensional else "_ddot"
+    lines = [f"{model.name}: {model.train.title}",
+             f"  model hash {model.train.content_hash}, gearsym {__version__}",
+             "  options: " + ", ".join(f"{k}={v}" for k, v in model.train.options.as_dict().items()),
+             "",
+             f"State ({'dimensionless' if not model.dimensional else 'physical units'}, time {tvar}):"]
+    for s, text in zip(model.equations.states, model.equations.state_text):
+        lines.append(f"  {s}  -- {text}")
+    lines += ["", "Equations of motion:"]
+    for c, rhs in _equation_rows(model):
+        lines.append(f"  {c.symbol}{mark} = {rhs}")
+    lines += ["", "where:"]
+    for lhs, rhs in _law_lines(model, latex=False):
+        lines.append(f"  {lhs} = {rhs}")
+    for e in eq.excitations:
+        lines.append(f"  {e.symbol}({tvar}) = {_short(e.definition)}    -- {e.text}")
+    lines += ["", "Parameters:"]
+    lines += [f"  {name} = {value:.12g}{_group_text(model, name)}" for name, value in model.params.items()]
+    if model.nondim is not None:
+        nd = model.nondim
+        sc = nd.scales
+        lines += ["", "Scales:",
+                  f"  m_e = {sc.mass_physical}  (effective mass of the first mesh)",
+                  f"  L_ref = {sc.length_physical}  ({sc.length_text})",
+                  f"  omega_ref = sqrt({sc.stiffness}/(c1*m_e)),  {sc.time_text}",
+                  f"  tau = omega_ref*t"]
+        hidden = [g.symbol.name for g in nd.groups if g.symbol not in nd.appearing]
+        if hidden:
+            lines.append(f"  groups that cancel from these equations: {', '.join(hidden)}")
+    lines += ["", "Switching functions h(y, t) = 0:"]
+    lines += [f"  {s.name} = {s.expr}" for s in model.switching]
+    lines += ["", "Time discontinuities:"]
+    if not eq.events:
+        lines.append("  none")
+    for ev in eq.events:
+        lines.append(f"  {ev.text}: ({ev.rate})*{tvar} = " + " or ".join(f"{o} + 2*pi*k" for o in ev.offsets))
+    return "\n".join(lines)
+
+
+def _group_text(model: "DerivedModel", name: str) -> str:
+    if model.nondim is None:
+        return ""
+    g = next(g for g in model.nondim.groups if g.symbol.name == name)
+    return f"    -- {g.text};  {name} = {g.definition}"
+
+
+def _short(expr: sp.Expr, limit: int = 400) -> str:
+    text = str(expr)
+    return text if len(text) <= limit else text[:limit] + f" ... ({len(text)} characters; see --format json)"
+
+
+def as_latex(model: "DerivedModel") -> str:
+    """The derived equations as one LaTeX ``aligned`` block (for Jupyter and the docs)."""
+    rows = []
+    tvar = r"\tau" if not model.dimensional else "t"
+    for c, rhs in _equation_rows(model):
+        acc = rf"{sp.latex(c.symbol)}''" if not model.dimensional else rf"\ddot{{{sp.latex(c.symbol)}}}"
+        rows.append(rf"{acc} &= {sp.latex(rhs)}")
+    for lhs, rhs in _law_lines(model, latex=True):
+        rows.append(rf"{lhs} &= {rhs}")
+    for e in model.second_order.excitations:
+        if sp.count_ops(e.definition) < 150:
+            rows.append(rf"{sp.latex(e.symbol)}({tvar}) &= {sp.latex(e.definition)}")
+        else:
+            rows.append(rf"{sp.latex(e.symbol)}({tvar}) &: \text{{{e.text} ({sp.count_ops(e.definition)} operations)}}")
+    return r"$\displaystyle \begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}$"
+
+
+def as_dict(model: "DerivedModel") -> dict[str, Any]:
+    """A JSON-ready description of the derived model."""
+    eq = model.second_order
+    out: dict[str, Any] = {
+        "model": model.name,
+        "title": model.train.title,
+        "hash": model.train.content_hash,
+        "gearsym_version": __version__,
+        "dimensional": model.dimensional,
+        "options": model.train.options.as_dict(),
+        "time": str(eq.time),
+        "state": [{"name": s.name, "text": t} for s, t in zip(model.equations.states, model.equations.state_text)],
+        "equations": {f"{c.symbol}''": str(rhs) for c, rhs in _equation_rows(model)},
+        "first_order_rhs": [str(f) for f in model.equations.rhs],
+        "mesh_laws": [{"mesh": law.name, "deflection": str(law.deflection), "backlash": str(law.backlash),
+                       "backlash_origin": law.origin, "mesh_damping": law.gate} for law in eq.laws],
+        "excitations": [{"name": e.symbol.name, "kind": e.kind, "mesh": e.mesh, "text": e.text,
+                         "definition": str(e.definition)} for e in eq.excitations],
+        "parameters": model.params,
+        "switching": [{"name": s.name, "mesh": s.mesh, "expr": str(s.expr)} for s in model.switching],
+        "time_events": [{"mesh": ev.mesh, "rate": str(ev.rate), "offsets": [str(o) for o in ev.offsets],
+                         "text": ev.text} for ev in eq.events],
+    }
+    if model.nondim is not None:
+        nd, sc = model.nondim, model.nondim.scales
+        out["groups"] = [{"name": g.symbol.name, "definition": str(g.definition), "text": g.text,
+                          "replaces": g.eliminates.name, "appears": g.symbol in nd.appearing,
+                          "domain": g.domain} for g in nd.groups]
+        out["scales"] = {"m_e": str(sc.mass_physical), "L_ref": str(sc.length_physical),
+                         "omega_ref": f"sqrt({sc.stiffness}/(c1*m_e))", "c1": str(sc.c1)}
+    return out

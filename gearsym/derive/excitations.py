@@ -1,0 +1,101 @@
+"""Physical definitions of the time functions that drive a train.
+
+Each mesh may carry a stiffness shape ``k(t)/k_mean``, a total error
+``E(t) = e(t) + D(t)`` with its first two derivatives, and the drive may
+carry a torque fluctuation. The equations refer to each by a symbol; the
+definitions here are kept beside them (:class:`~gearsym.derive.blocks.Excitation`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from gearsym.derive import symbols as S
+from gearsym.derive.blocks import Excitation, fourier_projection
+from gearsym.derive.catalogue import Catalogue, MeshSymbols
+
+
+@dataclass(frozen=True)
+class TimeEvents:
+    """Instants where a time function jumps: ``rate*t = offset + 2 pi k`` for whole ``k``."""
+
+    mesh: str
+    rate: sp.Expr
+    offsets: tuple[sp.Expr, ...]
+    text: str
+
+
+def mesh_rate(cat: Catalogue, ms: MeshSymbols) -> sp.Expr:
+    """Angular mesh frequency of one mesh [rad/s]."""
+    return cat.omega_m if ms.frequency_ratio is None else cat.omega_m * ms.frequency_ratio
+
+
+def _harmonic(kind: str, arg: sp.Expr) -> sp.Expr:
+    return sp.cos(arg) if kind == "cos" else sp.sin(arg)
+
+
+def stiffness_shape(cat: Catalogue, ms: MeshSymbols, t: sp.Symbol) -> sp.Expr | None:
+    """``k(t)/k_mean``, or ``None`` for a constant stiffness."""
+    st = ms.mesh.stiffness
+    if st.form == "harmonic":
+        if not ms.stiffness_terms:
+            return None
+        w = mesh_rate(cat, ms)
+        return 1 + sum(a * _harmonic(h.kind, h.order * w * t) for h, a in ms.stiffness_terms)
+    phase = sp.Mod(mesh_rate(cat, ms) * t, 2 * sp.pi)
+
+    def pair(psi):
+        return 1 + sum(a / ms.k * _harmonic(h.kind, h.order * psi) for h, a in ms.stiffness_terms)
+
+    second = sp.Piecewise((pair((phase + 2 * sp.pi) / ms.eps), phase < 2 * sp.pi * (ms.eps - 1)), (0, True))
+    return pair(phase / ms.eps) + second
+
+
+def total_error(cat: Catalogue, ms: MeshSymbols, t: sp.Symbol, harmonics: int) -> sp.Expr | None:
+    """``E(t) = e(t) + D(t)`` [m], or ``None`` when the mesh has neither."""
+    parts = []
+    w = mesh_rate(cat, ms)
+    if ms.error_terms:
+        we = w * ms.error_ratio if ms.error_ratio is not None else w
+        parts += [a * sp.cos(h.order * we * t + ph) for h, a, ph in ms.error_terms]
+    if ms.profile_mean is not None:
+        terms = [(h.order, h.kind, a) for h, a in ms.profile_terms]
+        a0, coeffs = fourier_projection(ms.profile_mean, terms, ms.eps, harmonics)
+        parts.append(a0)
+        parts += [an * sp.cos(n * w * t) + bn * sp.sin(n * w * t) for n, (an, bn) in enumerate(coeffs, 1)]
+    return sp.Add(*parts) if parts else None
+
+
+def physical_excitations(cat: Catalogue, harmonics: int) -> tuple[list[Excitation], list[TimeEvents]]:
+    """All excitations of the train in physical time ``t``, and the jump instants."""
+    t = S.TIME
+    out: list[Excitation] = []
+    events: list[TimeEvents] = []
+    for name, ms in cat.meshes.items():
+        shape = stiffness_shape(cat, ms, t)
+        if shape is not None:
+            out.append(Excitation(S.real(f"kappa_{name}"), shape, "stiffness", name,
+                                  f"stiffness of mesh {name} over its mean"))
+        if ms.mesh.stiffness.form == "pair_sum":
+            events.append(TimeEvents(name, mesh_rate(cat, ms), (sp.S.Zero, 2 * sp.pi * (ms.eps - 1)),
+                                     f"mesh {name}: single/double contact changes of the pair-summed stiffness"))
+        error = total_error(cat, ms, t, harmonics)
+        if error is not None:
+            rate = sp.diff(error, t)
+            out += [
+                Excitation(S.real(f"e_{name}"), error, "error", name, f"total error of mesh {name}"),
+                Excitation(S.real(f"de_{name}"), rate, "error_rate", name, f"rate of the error of mesh {name}"),
+                Excitation(S.real(f"dde_{name}"), sp.diff(rate, t), "error_accel", name,
+                           f"second derivative of the error of mesh {name}"),
+            ]
+    if cat.fluctuation:
+        wp = cat.fluctuation_ratio * cat.omega_m
+        definition = sum(a * sp.cos(h.order * wp * t + ph) for h, a, ph in cat.fluctuation)
+        out.append(Excitation(S.real("T_p"), definition, "torque", None, "drive-torque fluctuation"))
+    return out, events
+
+
+def find(excitations: list[Excitation], kind: str, mesh: str | None) -> Excitation | None:
+    return next((e for e in excitations if e.kind == kind and e.mesh == mesh), None)

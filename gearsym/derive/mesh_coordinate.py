@@ -1,0 +1,42 @@
+"""Stage 3: the mesh-coordinate option.
+
+``mesh_coordinate = "relative"`` keeps ``x = ra theta_a - rb theta_b`` in the
+state and the error inside ``f(x - e)``. ``"dte"`` changes to the dynamic
+transmission error ``u = x - e``: ``x = u + e``, ``x' = u' + e'`` and
+``u'' = x'' - e''``, so ``-e''`` appears as forcing (Huang Eq. 6).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from gearsym.derive import symbols as S
+from gearsym.derive.equations import Coordinate, SecondOrder
+from gearsym.derive.excitations import find
+from gearsym.derive.reduce import tidy
+
+
+def apply_mesh_coordinate(red: SecondOrder, choice: str) -> SecondOrder:
+    """Return ``red`` in the chosen mesh coordinate (``"relative"`` or ``"dte"``)."""
+    if choice == "relative" or red.mesh_coordinate == choice:
+        return red
+    ex = list(red.excitations)
+    coords, subs, shifts = [], {}, {}
+    for c in red.coordinates:
+        if c.kind != "mesh":
+            coords.append(c)
+            continue
+        u, ud = S.coordinate(f"u_{c.element}")
+        e, de, dde = (find(ex, k, c.element) for k in ("error", "error_rate", "error_accel"))
+        subs[c.symbol] = u + (e.symbol if e else 0)
+        subs[c.rate] = ud + (de.symbol if de else 0)
+        shifts[u] = -dde.symbol if dde else 0
+        coords.append(Coordinate(u, ud, "mesh", c.element,
+                                 f"mesh {c.element}: dynamic transmission error x - e"))
+    accelerations = [
+        tidy(a.subs(subs, simultaneous=True) + shifts.get(c.symbol, 0))
+        for a, c in zip(red.accelerations, coords)
+    ]
+    laws = tuple(law.mapped(lambda e: tidy(e.subs(subs, simultaneous=True))) for law in red.laws)
+    return replace(red, coordinates=tuple(coords), accelerations=tuple(accelerations), laws=laws,
+                   mesh_coordinate=choice)

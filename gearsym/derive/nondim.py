@@ -1,0 +1,173 @@
+"""Stage 4: nondimensionalisation by symbolic substitution.
+
+Coordinates become line-of-action lengths over ``L`` (``x = L xbar``,
+``Theta = (L/r) Thetabar`` with ``r`` the radius of the shaft's gear), time
+becomes ``tau = omega_ref t``, and every physical symbol is replaced by its
+solution in dimensionless groups (:mod:`gearsym.derive.groups`). The scales
+must then cancel; anything left over is a derivation error, never a silent
+approximation. The result also maps a physical parameter set to
+dimensionless values and back.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import sympy as sp
+
+from gearsym.derive import symbols as S
+from gearsym.derive.blocks import Excitation
+from gearsym.derive.catalogue import Catalogue
+from gearsym.derive.equations import SecondOrder
+from gearsym.derive.excitations import TimeEvents
+from gearsym.derive.groups import LENGTH, MASS, OMEGA, Group, Scales, build_groups
+from gearsym.derive.reduce import tidy
+from gearsym.errors import DerivationError, ParameterError
+
+
+@dataclass(frozen=True)
+class Nondimensionalisation:
+    """The groups of a train and the maps between physical and dimensionless values."""
+
+    groups: tuple[Group, ...]
+    scales: Scales
+    eliminations: dict[sp.Symbol, sp.Expr]
+    appearing: tuple[sp.Symbol, ...]
+
+    @property
+    def parameters(self) -> tuple[Group, ...]:
+        """The groups that appear in the dimensionless equations, in definition order."""
+        return tuple(g for g in self.groups if g.symbol in self.appearing)
+
+    def to_dimensionless(self, physical: dict[sp.Symbol, float]) -> dict[str, float]:
+        """Evaluate every group at a physical parameter set (keys: physical symbols)."""
+        scale_defs = self.scales.physical()
+        out = {}
+        for g in self.groups:
+            expr = g.definition.subs(scale_defs).subs(physical)
+            out[g.symbol.name] = float(expr)
+        return out
+
+    def scale_values(self, physical: dict[sp.Symbol, float]) -> dict[str, float]:
+        """The reference scales at a physical parameter set: ``m_e``, ``L_ref`` and the kept radius and stiffness."""
+        sc = self.scales
+        return {
+            MASS.name: float(sc.mass_physical.subs(physical)),
+            LENGTH.name: float(sp.sympify(sc.length_physical).subs(physical)),
+            sc.radius.name: float(physical[sc.radius]),
+            sc.stiffness.name: float(physical[sc.stiffness]),
+        }
+
+    def to_physical(self, dimensionless: dict[str, float], scales: dict[str, float]) -> dict[str, float]:
+        """Recover every physical value from dimensionless values and the scales."""
+        values = {g.symbol: dimensionless[g.symbol.name] for g in self.groups}
+        sc = self.scales
+        values |= {MASS: scales[MASS.name], LENGTH: scales[LENGTH.name],
+                   sc.radius: scales[sc.radius.name], sc.stiffness: scales[sc.stiffness.name]}
+        out = {sc.radius.name: scales[sc.radius.name], sc.stiffness.name: scales[sc.stiffness.name]}
+        for symbol in self.eliminations:
+            out[symbol.name] = float(eliminate(symbol, self.eliminations, OMEGA, sc).subs(values))
+        return out
+
+    def check(self, values: dict[str, float]) -> None:
+        """Raise :class:`ParameterError` listing every value outside its group's domain."""
+        problems = []
+        for g in self.groups:
+            v = values.get(g.symbol.name)
+            if v is None:
+                continue
+            if g.domain == "unit" and not 0 < v < 1:
+                problems.append(f"{g.symbol.name} = {v} must lie strictly between 0 and 1 ({g.text})")
+            elif g.domain == "positive" and not v > 0:
+                problems.append(f"{g.symbol.name} = {v} must be positive ({g.text})")
+            elif g.domain == "nonnegative" and v < 0:
+                problems.append(f"{g.symbol.name} = {v} must not be negative ({g.text})")
+        if problems:
+            raise ParameterError(problems)
+
+
+def eliminate(expr: sp.Expr, eliminations: dict[sp.Symbol, sp.Expr], omega: sp.Symbol, scales: Scales) -> sp.Expr:
+    """Replace eliminated physical symbols (and ``omega_ref``) until none is left."""
+    table = {k: v for k, v in eliminations.items() if v != k} | {omega: scales.omega}
+    for _ in range(12):
+        new = sp.sympify(expr).xreplace(table)
+        if new == expr:
+            return expr
+        expr = new
+    raise DerivationError("the elimination of physical symbols does not terminate")
+
+
+def nondimensionalise(red: SecondOrder, cat: Catalogue) -> tuple[SecondOrder, Nondimensionalisation]:
+    """Return the dimensionless form of ``red`` and its :class:`Nondimensionalisation`.
+
+    Examples
+    --------
+    >>> from gearsym.models import load_train
+    >>> from gearsym.derive.lagrange import lagrange
+    >>> from gearsym.derive.reduce import reduce_rigid_body
+    >>> lag = lagrange(load_train("neither_shaft"))
+    >>> dimless, nd = nondimensionalise(reduce_rigid_body(lag), lag.catalogue)
+    >>> [g.symbol.name for g in nd.parameters]
+    ['omega', 'zeta', 'eta', 'ka', 'ea', 'phi_e', 'T']
+    """
+    groups, scales, eliminations = build_groups(cat)
+    W = scales.omega
+    tau = S.TAU
+
+    def elim(expr):
+        return tidy(eliminate(expr, eliminations, OMEGA, scales))
+
+    coordinate_scale = {}
+    for c in red.coordinates:
+        coordinate_scale[c.symbol] = LENGTH if c.kind == "mesh" else LENGTH / cat.radius(scales.shaft_radius_gear(c.element))
+    subs = {}
+    for c in red.coordinates:
+        subs[c.symbol] = coordinate_scale[c.symbol] * c.symbol
+        subs[c.rate] = coordinate_scale[c.symbol] * W * c.rate
+    ex_scale = {"stiffness": sp.S.One, "error": LENGTH, "error_rate": LENGTH * W, "error_accel": LENGTH * W**2,
+                "torque": None}
+    excitations = []
+    for e in red.excitations:
+        scale = ex_scale[e.kind]
+        if scale is None:  # torque fluctuation, as the mesh force it would drive on gear a
+            ia = cat.J[cat.reference.mesh.a]
+            scale = ia * cat.reference.k * LENGTH / (MASS * cat.reference.ra)
+        subs[e.symbol] = scale * e.symbol
+        definition = elim(e.definition.subs(red.time, tau / W) / scale)
+        excitations.append(Excitation(e.symbol, definition, e.kind, e.mesh, e.text))
+
+    def rescale_laws(expr):
+        for law in red.laws:
+            expr = expr.replace(law.f, lambda a, f=law.f: LENGTH * f(tidy(a / LENGTH)))
+            expr = expr.replace(law.g, lambda a, g=law.g: g(tidy(a / LENGTH)))
+        return expr
+
+    accelerations = []
+    for c, acc in zip(red.coordinates, red.accelerations):
+        scaled = rescale_laws(acc.subs(subs, simultaneous=True)) / (coordinate_scale[c.symbol] * W**2)
+        accelerations.append(elim(scaled))
+    laws = tuple(
+        law.mapped(lambda e: elim(rescale_laws(e.subs(subs, simultaneous=True)) / LENGTH))
+        for law in red.laws
+    )
+    events = tuple(TimeEvents(ev.mesh, elim(ev.rate / W), tuple(elim(o) for o in ev.offsets), ev.text)
+                   for ev in red.events)
+
+    group_symbols = {g.symbol for g in groups}
+    allowed = group_symbols | {tau} | {c.symbol for c in red.coordinates} | {c.rate for c in red.coordinates}
+    allowed |= {e.symbol for e in red.excitations}
+    appearing: set[sp.Symbol] = set()
+    pieces = [*accelerations, *(e.definition for e in excitations), *(law.backlash for law in laws),
+              *(law.deflection for law in laws), *(o for ev in events for o in (ev.rate, *ev.offsets))]
+    for expr in pieces:
+        free = sp.sympify(expr).free_symbols
+        leftover = free - allowed
+        if leftover:
+            names = ", ".join(sorted(s.name for s in leftover))
+            raise DerivationError(f"nondimensionalisation left physical symbols: {names}")
+        appearing |= free & group_symbols
+    order = tuple(g.symbol for g in groups if g.symbol in appearing)
+    nd = Nondimensionalisation(groups, scales, eliminations, order)
+    dimless = replace(red, time=tau, accelerations=tuple(accelerations), laws=laws,
+                      excitations=tuple(excitations), events=events, dimensional=False)
+    return dimless, nd

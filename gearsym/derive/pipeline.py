@@ -1,0 +1,176 @@
+"""The derivation pipeline, stage by stage, and its result :class:`DerivedModel`.
+
+``derive`` runs: Lagrange -> rigid-body reduction -> mesh coordinate ->
+nondimensionalisation (unless ``dimensional``) -> first-order form. Each
+stage is also callable on its own; :class:`DerivedModel` keeps every
+intermediate value so a user can stop and inspect any of them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import sympy as sp
+
+from gearsym.derive.equations import Equations, SecondOrder
+from gearsym.derive.first_order import first_order
+from gearsym.derive.jacobian import RegionSystem, Switching, piecewise_rhs, region_systems, switching_functions
+from gearsym.derive.lagrange import LagrangeEquations, lagrange
+from gearsym.derive.mesh_coordinate import apply_mesh_coordinate
+from gearsym.derive.nondim import Nondimensionalisation, nondimensionalise
+from gearsym.derive.reduce import reduce_rigid_body
+from gearsym.models import load_train
+from gearsym.models.train import Train
+
+
+@dataclass(frozen=True)
+class DerivedModel:
+    """A train with its derived equations, in physical or dimensionless form.
+
+    Attributes
+    ----------
+    train : Train
+        The validated model file.
+    lagrange : LagrangeEquations
+        Stage 1, in absolute angles.
+    reduced : SecondOrder
+        Reduced second-order equations in the chosen mesh coordinate
+        (physical units).
+    second_order : SecondOrder
+        The equations as derived: ``reduced``, or its dimensionless form.
+    nondim : Nondimensionalisation or None
+        The groups and value maps (``None`` when ``dimensional``).
+    equations : Equations
+        First-order form, for code generation.
+
+    Examples
+    --------
+    >>> model = derive("neither_shaft")
+    >>> model.param_names
+    ('omega', 'zeta', 'eta', 'ka', 'ea', 'phi_e', 'T')
+    >>> round(model.params["eta"], 12)
+    7.0
+    """
+
+    train: Train
+    lagrange: LagrangeEquations
+    reduced: SecondOrder
+    second_order: SecondOrder
+    nondim: Nondimensionalisation | None
+    equations: Equations
+
+    @property
+    def name(self) -> str:
+        return self.train.name
+
+    @property
+    def dimensional(self) -> bool:
+        return self.equations.dimensional
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self.equations.states)
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.equations.params)
+
+    @cached_property
+    def params(self) -> dict[str, float]:
+        """The model file's parameter set, in this model's parameters."""
+        physical = self.lagrange.catalogue.values
+        if self.nondim is None:
+            return {p.name: physical[p] for p in self.equations.params}
+        values = self.nondim.to_dimensionless(physical)
+        return {name: values[name] for name in self.param_names}
+
+    @cached_property
+    def regions(self) -> tuple[RegionSystem, ...]:
+        """``F`` and ``dF/dy`` in every backlash region."""
+        return region_systems(self.equations)
+
+    @cached_property
+    def switching(self) -> tuple[Switching, ...]:
+        return switching_functions(self.equations)
+
+    @cached_property
+    def rhs_piecewise(self) -> tuple[sp.Expr, ...]:
+        """``F`` valid in every region, with the excitations still as symbols."""
+        return piecewise_rhs(self.equations)
+
+    def text(self) -> str:
+        from gearsym.derive.display import as_text
+
+        return as_text(self)
+
+    def latex(self) -> str:
+        from gearsym.derive.display import as_latex
+
+        return as_latex(self)
+
+    def as_dict(self) -> dict[str, Any]:
+        from gearsym.derive.display import as_dict
+
+        return as_dict(self)
+
+    def __str__(self) -> str:
+        return self.text()
+
+    def _repr_latex_(self) -> str:
+        return self.latex()
+
+
+def derive(
+    model: str | Path | Train,
+    *,
+    options: dict[str, Any] | None = None,
+    dimensional: bool = False,
+) -> DerivedModel:
+    """Derive the reduced equations of a built-in model, a model file, or a :class:`Train`.
+
+    Parameters
+    ----------
+    model : str, Path or Train
+        Built-in name (see ``gearsym models``), model-file path, or a loaded train.
+    options : dict, optional
+        Convention options overriding the file's (only for names and paths).
+    dimensional : bool
+        Keep physical units instead of nondimensionalising.
+
+    Examples
+    --------
+    >>> model = derive("one_shaft", options={"mesh_coordinate": "dte"})
+    >>> model.state_names
+    ('u_m', 'u_m_d', 'Theta_s2', 'Theta_s2_d')
+    """
+    train = model if isinstance(model, Train) else load_train(model, options=options)
+    lag = lagrange(train)
+    reduced = apply_mesh_coordinate(reduce_rigid_body(lag), train.options.mesh_coordinate)
+    if dimensional:
+        eq, nd = reduced, None
+        params = _physical_params(reduced, lag)
+    else:
+        eq, nd = nondimensionalise(reduced, lag.catalogue)
+        params = nd.appearing
+    return DerivedModel(train, lag, reduced, eq, nd, first_order(eq, params))
+
+
+def load_model(name_or_path: str | Path, **options: Any) -> DerivedModel:
+    """Load and derive a model; keyword arguments are convention options.
+
+    Examples
+    --------
+    >>> load_model("kahraman_sdof").state_names
+    ('u_m', 'u_m_d')
+    """
+    return derive(name_or_path, options=options or None)
+
+
+def _physical_params(eq: SecondOrder, lag: LagrangeEquations) -> tuple[sp.Symbol, ...]:
+    pieces = [*eq.accelerations, *(e.definition for e in eq.excitations), *(law.backlash for law in eq.laws),
+              *(o for ev in eq.events for o in (ev.rate, *ev.offsets))]
+    free = set().union(*(sp.sympify(p).free_symbols for p in pieces))
+    return tuple(s for s in lag.catalogue.values if s in free)

@@ -1,0 +1,56 @@
+"""Every exception gearsym raises on bad input.
+
+Each kind of failure has its own class. Validation gathers every problem it
+finds and raises once, so the user sees the whole list: one line per
+problem. The command line maps these classes to exit codes in one place
+(:mod:`gearsym.cli.main`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+
+class GearsymError(Exception):
+    """Base class of every error that is the user's to fix."""
+
+    exit_code = 2
+
+    def __init__(self, problems: str | Iterable[str], *, source: str | None = None):
+        if isinstance(problems, str):
+            problems = [problems]
+        self.problems: tuple[str, ...] = tuple(problems)
+        self.source = source
+        super().__init__(self._render())
+
+    def _render(self) -> str:
+        head = f"{self.source}: " if self.source else ""
+        if len(self.problems) == 1:
+            return head + self.problems[0]
+        lines = [f"{head}{len(self.problems)} problems:"]
+        lines += [f"  - {p}" for p in self.problems]
+        return "\n".join(lines)
+
+
+class ModelFileError(GearsymError):
+    """A model file that cannot be read or fails validation."""
+
+
+class UnknownModelError(GearsymError):
+    """A model name that is neither a built-in nor an existing file."""
+
+
+class OptionError(GearsymError):
+    """An unknown convention option, or a value it does not accept."""
+
+
+class ParameterError(GearsymError):
+    """An unknown parameter name, or a value outside its domain."""
+
+
+class DerivationError(GearsymError):
+    """The symbolic derivation met a train it cannot reduce.
+
+    This signals a train outside what gearsym supports (for example a closed
+    kinematic loop), never a silent approximation.
+    """

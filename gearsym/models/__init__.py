@@ -1,0 +1,26 @@
+"""Model files: reading, validating and the built-in trains."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from gearsym.models.loader import load_train_file, train_from_table
+from gearsym.models.options import OPTION_SPECS, Options
+from gearsym.models.registry import builtin_models, resolve
+from gearsym.models.train import Train
+
+
+def load_train(name_or_path: str | Path, *, options: dict[str, Any] | None = None) -> Train:
+    """Load a built-in model by name, or a model file by path, and validate it.
+
+    Examples
+    --------
+    >>> train = load_train("neither_shaft")
+    >>> [i.name for i in train.inertias]
+    ['g1', 'g2']
+    """
+    return load_train_file(resolve(name_or_path), options=options)
+
+
+__all__ = ["OPTION_SPECS", "Options", "Train", "builtin_models", "load_train", "resolve", "train_from_table"]

@@ -1,0 +1,41 @@
+"""Which names may appear in a model file.
+
+Names end up as identifiers in generated Python and C, so a name is accepted
+only if it is a plain ASCII identifier that is no keyword of either
+language and no function or constant that the expression layer knows.
+"""
+
+from __future__ import annotations
+
+import keyword
+import re
+
+_IDENT = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,62}$")
+
+C_KEYWORDS = frozenset(
+    """auto break case char const continue default do double else enum extern float for goto
+    if inline int long register restrict return short signed sizeof static struct switch typedef
+    union unsigned void volatile while _Bool _Complex _Imaginary NULL""".split()
+)
+
+# Names the symbolic and numeric layers already use for something else.
+RESERVED = frozenset(
+    """t tau y dy p J h sin cos tan exp log sqrt pi E I S N O Q oo nan inf abs sign Mod
+    Piecewise sinc floor ceiling Max Min fmod pow math np numpy sympy lambda""".split()
+)
+
+
+def identifier_problem(name: object) -> str | None:
+    """Return why ``name`` cannot be used as an identifier, or ``None`` if it can."""
+    if not isinstance(name, str):
+        return f"{name!r} is not a string"
+    if not _IDENT.match(name):
+        return (
+            f"{name!r} is not a valid name (use a letter, then letters, digits or '_', "
+            "at most 63 characters)"
+        )
+    if keyword.iskeyword(name) or name in C_KEYWORDS:
+        return f"{name!r} is a Python or C keyword"
+    if name in RESERVED:
+        return f"{name!r} is reserved"
+    return None

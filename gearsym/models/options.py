@@ -1,0 +1,161 @@
+"""Convention options of a gear train.
+
+The source papers leave some modelling choices open. Each choice is a named
+option with a default; a model file may set its own defaults in
+``[options]`` and a user may override any of them (``--option key=value``).
+Options are validated once, here, and enter the model hash.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+from gearsym.errors import OptionError
+
+
+@dataclass(frozen=True)
+class OptionSpec:
+    """One option: its accepted words, whether a number is accepted, and why."""
+
+    name: str
+    default: Any
+    choices: tuple[str, ...]
+    number: str | None  # "positive" or "int>=1" when a number is accepted
+    doc: str
+
+
+OPTION_SPECS: tuple[OptionSpec, ...] = (
+    OptionSpec(
+        "mesh_coordinate", "relative", ("relative", "dte"), None,
+        "`relative`: the state holds x = ra*theta_a - rb*theta_b and the error sits inside "
+        "f(x - e). `dte`: the state holds the dynamic transmission error u = x - e and "
+        "-m_e*e'' appears as forcing (Huang Eq. 6). Both describe the same dynamics.",
+    ),
+    OptionSpec(
+        "backlash_origin", "center", ("center", "contact"), None,
+        "`center`: dead zone |delta| <= b (Huang Eq. 4). `contact`: origin at drive-side "
+        "contact, dead zone -2b < delta < 0. The two are the same system shifted by b.",
+    ),
+    OptionSpec(
+        "backlash_eta", "half", ("half", "total"), None,
+        "What the dimensionless backlash eta measures: `half` the half-backlash b/L, "
+        "`total` the whole clearance 2b/L.",
+    ),
+    OptionSpec(
+        "mesh_damping", "always", ("always", "contact"), None,
+        "`always`: viscous mesh damping acts in every region (Kahraman-Singh, Huang). "
+        "`contact`: it acts only while teeth touch, so the mesh force jumps at separation.",
+    ),
+    OptionSpec(
+        "time_scale", "mesh", ("mesh", "gear", "paper"), "positive",
+        "Factor c1 multiplying every dimensionless force term: `mesh` c1 = 1 "
+        "(omega_n = sqrt(k/m_e)), `gear` c1 = 1/mu (omega_n = sqrt(k r_a^2/I_a)), "
+        "`paper` c1 = 1/2 (the reading that fits Aihara & Sakamoto), or a number.",
+    ),
+    OptionSpec(
+        "length_scale", "static_deflection", ("static_deflection", "half_backlash"), "positive",
+        "Length L of the dimensionless coordinates: `static_deflection` L = F_m/k, "
+        "`half_backlash` L = b, or a length in metres.",
+    ),
+    OptionSpec(
+        "shaft_damping", "physical", ("physical", "fraction"), None,
+        "`physical`: zeta_s = C_s/(2 sqrt(c1 K_s I_gear)). `fraction`: a term 2 zeta_s Theta' "
+        "written in the dimensionless shaft force, as the mesh's 2 zeta is.",
+    ),
+    OptionSpec(
+        "loading", "constant_torque", ("constant_torque", "constant_power"), None,
+        "`constant_torque`: the mean drive torque is fixed. `constant_power`: "
+        "T_Dm = P/Omega_pinion, so the mean force falls as 1/omega along a sweep (Huang 3.1).",
+    ),
+    OptionSpec(
+        "frequency_definition", "mesh", ("mesh", "paper"), None,
+        "`mesh`: omega = mesh frequency / omega_n. `paper` (pair-summed stiffness only): "
+        "omega is Huang's Omega_k = omega_k/(eps omega_n), so the mesh frequency is eps^2 omega.",
+    ),
+    OptionSpec(
+        "profile_harmonics", 16, (), "int>=1",
+        "Number N_D of mesh harmonics onto which the pair-summed profile deviation D is "
+        "projected before it is differentiated (Huang's 'further Fourier transform').",
+    ),
+)
+
+_BY_NAME = {spec.name: spec for spec in OPTION_SPECS}
+
+
+@dataclass(frozen=True)
+class Options:
+    """The validated convention options of one train. See :data:`OPTION_SPECS`."""
+
+    mesh_coordinate: str = "relative"
+    backlash_origin: str = "center"
+    backlash_eta: str = "half"
+    mesh_damping: str = "always"
+    time_scale: str | float = "mesh"
+    length_scale: str | float = "static_deflection"
+    shaft_damping: str = "physical"
+    loading: str = "constant_torque"
+    frequency_definition: str = "mesh"
+    profile_harmonics: int = 16
+
+    def as_dict(self) -> dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    def updated(self, changes: dict[str, Any], *, where: str = "option") -> "Options":
+        """Return a copy with ``changes`` applied, validating every one of them."""
+        values, problems = {}, []
+        for key, raw in changes.items():
+            try:
+                values[key] = coerce_option(key, raw)
+            except OptionError as err:
+                problems.extend(f"{where} {p}" for p in err.problems)
+        if problems:
+            raise OptionError(problems)
+        return replace(self, **values)
+
+
+def coerce_option(key: str, raw: Any) -> Any:
+    """Validate one option value (a word, a number, or a string holding one)."""
+    spec = _BY_NAME.get(key)
+    if spec is None:
+        known = ", ".join(sorted(_BY_NAME))
+        raise OptionError(f"'{key}' is not an option (known: {known})")
+    if isinstance(raw, str) and raw in spec.choices:
+        return raw
+    if spec.number is not None and not isinstance(raw, bool):
+        number = _as_number(raw)
+        if spec.number == "int>=1" and number is not None and float(number).is_integer() and number >= 1:
+            return int(number)
+        if spec.number == "positive" and number is not None and number > 0:
+            return float(number)
+    accepted = list(spec.choices)
+    if spec.number == "positive":
+        accepted.append("a positive number")
+    if spec.number == "int>=1":
+        accepted.append("a whole number >= 1")
+    raise OptionError(f"'{key}' = {raw!r} is not accepted (accepted: {', '.join(accepted)})")
+
+
+def _as_number(raw: Any) -> float | None:
+    if isinstance(raw, (int, float)):
+        return float(raw)
+    if isinstance(raw, str):
+        try:
+            return float(raw)
+        except ValueError:
+            return None
+    return None
+
+
+def parse_option_args(items: list[str]) -> dict[str, str]:
+    """Split ``key=value`` strings from the command line, gathering every malformed one."""
+    out, problems = {}, []
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            problems.append(f"--option '{item}' is not of the form key=value")
+            continue
+        out[key.strip()] = value.strip()
+    if problems:
+        raise OptionError(problems)
+    return out

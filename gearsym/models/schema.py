@@ -1,0 +1,160 @@
+"""Reading the fields of a model-file table while gathering every problem.
+
+A :class:`Reader` walks one parsed TOML table. Each accessor checks one
+field and, on failure, records a problem (with the dotted path of the field)
+and returns ``None`` instead of raising. The loader raises once, at the end,
+with everything it found.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from gearsym.models.names import identifier_problem
+from gearsym.models.train import Quantity
+
+
+class Problems:
+    """An ordered list of problems found in one file."""
+
+    def __init__(self) -> None:
+        self.items: list[str] = []
+
+    def add(self, where: str, message: str) -> None:
+        self.items.append(f"{where}: {message}" if where else message)
+
+    def __bool__(self) -> bool:
+        return bool(self.items)
+
+
+class Reader:
+    """Typed access to one table of a model file, at dotted path ``where``."""
+
+    def __init__(self, table: Any, where: str, problems: Problems, allowed: set[str]):
+        self.where = where
+        self.problems = problems
+        if not isinstance(table, dict):
+            problems.add(where, f"must be a table, not {type(table).__name__}")
+            table = {}
+        self.table = table
+        for key in table:
+            if key not in allowed:
+                known = ", ".join(sorted(allowed))
+                problems.add(self.path(key), f"unknown key (allowed here: {known})")
+
+    def path(self, key: str) -> str:
+        return f"{self.where}.{key}" if self.where else key
+
+    def has(self, key: str) -> bool:
+        return key in self.table
+
+    def fail(self, key: str, message: str) -> None:
+        self.problems.add(self.path(key), message)
+
+    def sub(self, key: str, allowed: set[str]) -> "Reader | None":
+        if key not in self.table:
+            return None
+        return Reader(self.table[key], self.path(key), self.problems, allowed)
+
+    def text(self, key: str, *, required: bool = True, choices: tuple[str, ...] = ()) -> str | None:
+        if key not in self.table:
+            if required:
+                self.fail(key, "is required")
+            return None
+        value = self.table[key]
+        if not isinstance(value, str):
+            self.fail(key, f"must be a string, not {value!r}")
+            return None
+        if choices and value not in choices:
+            self.fail(key, f"{value!r} is not one of {', '.join(choices)}")
+            return None
+        return value
+
+    def name(self, key: str, *, required: bool = True) -> str | None:
+        value = self.text(key, required=required)
+        if value is None:
+            return None
+        problem = identifier_problem(value)
+        if problem:
+            self.fail(key, problem)
+            return None
+        return value
+
+    def integer(self, key: str, *, required: bool = True, minimum: int = 1) -> int | None:
+        if key not in self.table:
+            if required:
+                self.fail(key, "is required")
+            return None
+        value = self.table[key]
+        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+            self.fail(key, f"must be a whole number >= {minimum}, not {value!r}")
+            return None
+        return value
+
+    def number(self, key: str, *, required: bool = True, sign: str = "any") -> float | None:
+        if key not in self.table:
+            if required:
+                self.fail(key, "is required")
+            return None
+        return self._check_number(key, self.table[key], sign)
+
+    def _check_number(self, key: str, value: Any, sign: str) -> float | None:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            self.fail(key, f"must be a finite number, not {value!r}")
+            return None
+        if sign == "positive" and not value > 0:
+            self.fail(key, f"must be positive, not {value!r}")
+            return None
+        if sign == "nonnegative" and value < 0:
+            self.fail(key, f"must not be negative, not {value!r}")
+            return None
+        return float(value)
+
+    def quantity(
+        self, key: str, default_symbol: str, *, required: bool = True, sign: str = "any"
+    ) -> Quantity | None:
+        """A number, or ``{value = number, symbol = "name"}``."""
+        if key not in self.table:
+            if required:
+                self.fail(key, "is required")
+            return None
+        raw = self.table[key]
+        if isinstance(raw, dict):
+            inner = Reader(raw, self.path(key), self.problems, {"value", "symbol"})
+            value = inner.number("value", sign=sign)
+            symbol = inner.name("symbol", required=False) or default_symbol
+        else:
+            value = self._check_number(key, raw, sign)
+            symbol = default_symbol
+        if value is None:
+            return None
+        return Quantity(symbol, value)
+
+    def tables(self, key: str, *, required: bool = False) -> list[tuple[str, Any]]:
+        """The entries of a table of named tables (``[inertias.NAME]``), in file order."""
+        if key not in self.table:
+            if required:
+                self.fail(key, "is required")
+            return []
+        value = self.table[key]
+        if not isinstance(value, dict):
+            self.fail(key, "must be a table of named entries")
+            return []
+        out = []
+        for name, entry in value.items():
+            problem = identifier_problem(name)
+            if problem:
+                self.problems.add(f"{self.path(key)}.{name}", problem)
+                continue
+            out.append((name, entry))
+        return out
+
+    def array(self, key: str) -> list[Any]:
+        if key not in self.table:
+            return []
+        value = self.table[key]
+        if not isinstance(value, list):
+            self.fail(key, "must be an array of tables")
+            return []
+        return value

@@ -1,0 +1,158 @@
+"""The value objects of a gear train, as a model file describes it.
+
+A :class:`Train` is what :func:`gearsym.models.load_train` returns: plain,
+frozen and validated. Every physical quantity is a :class:`Quantity`, which
+pairs the symbol used in the derived equations with its value in SI units.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from gearsym.models.options import Options
+
+
+@dataclass(frozen=True)
+class Quantity:
+    """A named physical quantity: the symbol of the equations and its SI value."""
+
+    symbol: str
+    value: float
+
+
+@dataclass(frozen=True)
+class Inertia:
+    """A rigid rotating body with polar moment of inertia ``J`` [kg m^2]."""
+
+    name: str
+    J: Quantity
+
+
+@dataclass(frozen=True)
+class Shaft:
+    """A torsional spring ``K`` [N m/rad] and damper ``C`` [N m s/rad] from ``a`` to ``b``."""
+
+    name: str
+    a: str
+    b: str
+    K: Quantity
+    C: Quantity
+
+
+@dataclass(frozen=True)
+class Harmonic:
+    """One Fourier term ``amplitude * cos(order*phi + phase)`` (kind "cos") or ``sin`` (kind "sin")."""
+
+    order: int
+    kind: str
+    amplitude: Quantity
+    phase: Quantity | None = None
+
+
+@dataclass(frozen=True)
+class Stiffness:
+    """Mesh stiffness.
+
+    ``form == "harmonic"``: ``k(t) = mean*(1 + sum terms)`` with dimensionless
+    term amplitudes. ``form == "pair_sum"``: one tooth pair's stiffness
+    ``mean + sum terms`` [N/m] over its engagement, summed over the pairs in
+    contact (models.md section 3).
+    """
+
+    form: str
+    mean: Quantity
+    terms: tuple[Harmonic, ...] = ()
+
+
+@dataclass(frozen=True)
+class ErrorExcitation:
+    """Transmission error ``e(t) = sum_r e_r cos(r*omega_e*t + phi_r)`` [m].
+
+    ``ratio`` is ``omega_e/omega_m`` when ``frequency == "ratio"``.
+    """
+
+    frequency: str
+    terms: tuple[Harmonic, ...]
+    ratio: Quantity | None = None
+
+
+@dataclass(frozen=True)
+class Profile:
+    """One tooth pair's profile deviation ``d(s) = mean + sum terms`` [m], pair-summed into D(t)."""
+
+    mean: Quantity
+    terms: tuple[Harmonic, ...]
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """A gear pair: gear ``a`` (drive side, base radius ``ra``) against gear ``b`` (``rb``)."""
+
+    name: str
+    a: str
+    b: str
+    ra: Quantity
+    rb: Quantity
+    stiffness: Stiffness
+    damping: Quantity
+    backlash: Quantity
+    error: ErrorExcitation | None = None
+    profile: Profile | None = None
+    contact_ratio: Quantity | None = None
+    frequency_ratio: Quantity | None = None
+    teeth_a: int | None = None
+    teeth_b: int | None = None
+
+
+@dataclass(frozen=True)
+class Drive:
+    """Drive torque on ``inertia``: a mean part (``torque`` or ``power``) and a fluctuation.
+
+    The fluctuation is ``sum_r T_pr cos(r*omega_p*t + phi_pr)`` with
+    ``omega_p = rho_p*omega_m``.
+    """
+
+    inertia: str
+    torque: Quantity | None
+    power: Quantity | None
+    fluctuation: tuple[Harmonic, ...] = ()
+    fluctuation_ratio: Quantity | None = None
+
+
+@dataclass(frozen=True)
+class Train:
+    """A validated gear train: inertias joined by shafts and meshes, with torques.
+
+    Elements are stored in train order, from the drive to the load. The
+    load torque ``T_L = i * T_Dm`` (``i`` the overall ratio) acts on
+    ``load``, so steady operation balances the mean load.
+    """
+
+    name: str
+    title: str
+    inertias: tuple[Inertia, ...]
+    shafts: tuple[Shaft, ...]
+    meshes: tuple[Mesh, ...]
+    drive: Drive
+    load: str
+    mesh_frequency: Quantity
+    options: Options
+    names: tuple[tuple[str, str], ...] = ()
+    source: str = ""
+    content_hash: str = field(default="", compare=False)
+
+    def inertia(self, name: str) -> Inertia:
+        return next(i for i in self.inertias if i.name == name)
+
+    @property
+    def gears(self) -> dict[str, tuple[Mesh, str]]:
+        """Map each gear inertia to its mesh and its side (``"a"`` or ``"b"``)."""
+        out: dict[str, tuple[Mesh, str]] = {}
+        for mesh in self.meshes:
+            out[mesh.a] = (mesh, "a")
+            out[mesh.b] = (mesh, "b")
+        return out
+
+    def radius(self, gear: str) -> Quantity:
+        mesh, side = self.gears[gear]
+        return mesh.ra if side == "a" else mesh.rb
