@@ -125,7 +125,9 @@ class Excitation:
     ``kind`` says what it is: ``"stiffness"`` (the shape ``k(t)/k_mean``),
     ``"error"`` (total error ``e + D``) with ``"error_rate"`` and
     ``"error_accel"`` its first and second time derivatives, or ``"torque"``
-    (the drive-torque fluctuation).
+    (the drive-torque fluctuation). A ``"profile_coefficient"`` does not
+    depend on time: it is a Fourier coefficient of the smoothed profile
+    deviation, a function of the parameters computed once per parameter set.
     """
 
     symbol: sp.Symbol
@@ -159,11 +161,14 @@ def fourier_projection(
             beta = alpha * shift - (sp.pi / 2 if kind == "sin" else 0)
             pieces.append((alpha, beta, amp, sp.S.Zero, upper))
 
-    def cos_int(w, beta, a, b):  # integral of cos(w*phi + beta) over [a, b]
-        return (b - a) * sp.cos(w * (a + b) / 2 + beta) * sp.sinc(w * (b - a) / 2)
+    # Integrals of cos(w*phi + beta) and sin(w*phi + beta) over [a, b]. The
+    # trigonometric nodes are built unevaluated: sympy's search for multiples
+    # of pi in every argument is what makes this projection slow otherwise.
+    def cos_int(w, beta, a, b):
+        return (b - a) * sp.cos(w * (a + b) / 2 + beta, evaluate=False) * sp.sinc(w * (b - a) / 2, evaluate=False)
 
     def sin_int(w, beta, a, b):
-        return (b - a) * sp.sin(w * (a + b) / 2 + beta) * sp.sinc(w * (b - a) / 2)
+        return (b - a) * sp.sin(w * (a + b) / 2 + beta, evaluate=False) * sp.sinc(w * (b - a) / 2, evaluate=False)
 
     a0 = sum(amp * cos_int(al, be, a, b) for al, be, amp, a, b in pieces) / two_pi
     coeffs = []

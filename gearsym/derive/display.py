@@ -91,8 +91,13 @@ def as_text(model: "DerivedModel") -> str:
     lines += ["", "where:"]
     for lhs, rhs in _law_lines(model, latex=False):
         lines.append(f"  {lhs} = {rhs}")
+    constants = [e for e in eq.excitations if e.kind == "profile_coefficient"]
     for e in eq.excitations:
-        lines.append(f"  {e.symbol}({tvar}) = {_short(e.definition)}    -- {e.text}")
+        if e.kind != "profile_coefficient":
+            lines.append(f"  {e.symbol}({tvar}) = {_short(e.definition)}    -- {e.text}")
+    if constants:
+        lines.append(f"  {constants[0].symbol} ... {constants[-1].symbol}: {len(constants)} Fourier coefficients of the "
+                     "smoothed profile deviation, functions of the parameters (see --format json)")
     lines += ["", "Parameters:"]
     lines += [f"  {name} = {value:.12g}{_group_text(model, name)}" for name, value in model.params.items()]
     if model.nondim is not None:
@@ -138,6 +143,8 @@ def as_latex(model: "DerivedModel") -> str:
     for lhs, rhs in _law_lines(model, latex=True):
         rows.append(rf"{lhs} &= {rhs}")
     for e in model.second_order.excitations:
+        if e.kind == "profile_coefficient":
+            continue
         if sp.count_ops(e.definition) < 150:
             rows.append(rf"{sp.latex(e.symbol)}({tvar}) &= {sp.latex(e.definition)}")
         else:

@@ -53,19 +53,31 @@ def stiffness_shape(cat: Catalogue, ms: MeshSymbols, t: sp.Symbol) -> sp.Expr | 
     return pair(phase / ms.eps) + second
 
 
-def total_error(cat: Catalogue, ms: MeshSymbols, t: sp.Symbol, harmonics: int) -> sp.Expr | None:
-    """``E(t) = e(t) + D(t)`` [m], or ``None`` when the mesh has neither."""
-    parts = []
+def total_error(cat: Catalogue, ms: MeshSymbols, t: sp.Symbol, harmonics: int) -> tuple[sp.Expr | None, list[Excitation]]:
+    """``E(t) = e(t) + D(t)`` [m] (or ``None``), and the profile's Fourier coefficients.
+
+    The coefficients of ``D`` depend on the parameters only, so they are kept
+    as named constants ``DA0_m``, ``DA<n>_m``, ``DB<n>_m`` beside the
+    equations instead of being expanded into every derivative.
+    """
+    parts, constants = [], []
     w = mesh_rate(cat, ms)
+    name = ms.mesh.name
     if ms.error_terms:
         we = w * ms.error_ratio if ms.error_ratio is not None else w
         parts += [a * sp.cos(h.order * we * t + ph) for h, a, ph in ms.error_terms]
     if ms.profile_mean is not None:
         terms = [(h.order, h.kind, a) for h, a in ms.profile_terms]
         a0, coeffs = fourier_projection(ms.profile_mean, terms, ms.eps, harmonics)
-        parts.append(a0)
-        parts += [an * sp.cos(n * w * t) + bn * sp.sin(n * w * t) for n, (an, bn) in enumerate(coeffs, 1)]
-    return sp.Add(*parts) if parts else None
+        mean = S.real(f"DA0_{name}")
+        constants.append(Excitation(mean, a0, "profile_coefficient", name, f"mean of the smoothed profile deviation of {name}"))
+        parts.append(mean)
+        for n, (an, bn) in enumerate(coeffs, 1):
+            ca, cb = S.real(f"DA{n}_{name}"), S.real(f"DB{n}_{name}")
+            constants += [Excitation(ca, an, "profile_coefficient", name, f"cos {n} coefficient of the profile deviation of {name}"),
+                          Excitation(cb, bn, "profile_coefficient", name, f"sin {n} coefficient of the profile deviation of {name}")]
+            parts.append(ca * sp.cos(n * w * t) + cb * sp.sin(n * w * t))
+    return (sp.Add(*parts) if parts else None), constants
 
 
 def physical_excitations(cat: Catalogue, harmonics: int) -> tuple[list[Excitation], list[TimeEvents]]:
@@ -81,7 +93,8 @@ def physical_excitations(cat: Catalogue, harmonics: int) -> tuple[list[Excitatio
         if ms.mesh.stiffness.form == "pair_sum":
             events.append(TimeEvents(name, mesh_rate(cat, ms), (sp.S.Zero, 2 * sp.pi * (ms.eps - 1)),
                                      f"mesh {name}: single/double contact changes of the pair-summed stiffness"))
-        error = total_error(cat, ms, t, harmonics)
+        error, constants = total_error(cat, ms, t, harmonics)
+        out += constants
         if error is not None:
             rate = sp.diff(error, t)
             out += [

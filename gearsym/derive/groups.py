@@ -160,7 +160,7 @@ def build_groups(cat: Catalogue) -> tuple[tuple[Group, ...], Scales, dict[sp.Sym
                    f"effective mass of mesh {name} over m_e", "positive")
         B.add(f"mu{sfx}", ms.ra**2 * effective_mass(ms, cat.J) / cat.J[ms.mesh.a], cat.J[ms.mesh.a],
               lambda g: (lam * R) ** 2 * me * MASS / g, f"share r_a^2 m_e/I of gear {ms.mesh.a}", "unit")
-        kap = B.add(f"kappa{sfx}", ms.k / K, ms.k, lambda g: g * K, f"mean stiffness of mesh {name} over k", "positive")
+        kap = B.add(f"kr{sfx}", ms.k / K, ms.k, lambda g: g * K, f"mean stiffness of mesh {name} over k", "positive")
         _mesh_groups(B, ms, sfx, kap * K, me * MASS, c1, effective_mass(ms, cat.J))
 
     # ---- shafts and the inertias that are not gears

@@ -125,15 +125,26 @@ def nondimensionalise(red: SecondOrder, cat: Catalogue) -> tuple[SecondOrder, No
         subs[c.symbol] = coordinate_scale[c.symbol] * c.symbol
         subs[c.rate] = coordinate_scale[c.symbol] * W * c.rate
     ex_scale = {"stiffness": sp.S.One, "error": LENGTH, "error_rate": LENGTH * W, "error_accel": LENGTH * W**2,
-                "torque": None}
-    excitations = []
+                "torque": None, "profile_coefficient": LENGTH}
+    scales_of = {}
     for e in red.excitations:
         scale = ex_scale[e.kind]
         if scale is None:  # torque fluctuation, as the mesh force it would drive on gear a
             ia = cat.J[cat.reference.mesh.a]
             scale = ia * cat.reference.k * LENGTH / (MASS * cat.reference.ra)
+        scales_of[e.symbol] = scale
         subs[e.symbol] = scale * e.symbol
-        definition = elim(e.definition.subs(red.time, tau / W) / scale)
+    constants = {e.symbol: subs[e.symbol] for e in red.excitations if e.kind == "profile_coefficient"}
+    # Profile coefficients are linear and homogeneous in the profile amplitudes
+    # (lengths), so dividing by L only renames each amplitude to its group.
+    homogeneous = {g.eliminates: g.solution / LENGTH for g in groups if g.solution.has(LENGTH)}
+    homogeneous |= {g.eliminates: g.solution for g in groups if not g.solution.free_symbols - {g.symbol}}
+    excitations = []
+    for e in red.excitations:
+        if e.kind == "profile_coefficient":
+            definition = e.definition.xreplace(homogeneous)
+        else:
+            definition = elim(e.definition.xreplace({red.time: tau / W} | constants) / scales_of[e.symbol])
         excitations.append(Excitation(e.symbol, definition, e.kind, e.mesh, e.text))
 
     def rescale_laws(expr):
@@ -144,10 +155,10 @@ def nondimensionalise(red: SecondOrder, cat: Catalogue) -> tuple[SecondOrder, No
 
     accelerations = []
     for c, acc in zip(red.coordinates, red.accelerations):
-        scaled = rescale_laws(acc.subs(subs, simultaneous=True)) / (coordinate_scale[c.symbol] * W**2)
+        scaled = rescale_laws(acc.xreplace(subs)) / (coordinate_scale[c.symbol] * W**2)
         accelerations.append(elim(scaled))
     laws = tuple(
-        law.mapped(lambda e: elim(rescale_laws(e.subs(subs, simultaneous=True)) / LENGTH))
+        law.mapped(lambda e: elim(rescale_laws(e.xreplace(subs)) / LENGTH))
         for law in red.laws
     )
     events = tuple(TimeEvents(ev.mesh, elim(ev.rate / W), tuple(elim(o) for o in ev.offsets), ev.text)

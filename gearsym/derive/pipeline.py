@@ -22,6 +22,7 @@ from gearsym.derive.lagrange import LagrangeEquations, lagrange
 from gearsym.derive.mesh_coordinate import apply_mesh_coordinate
 from gearsym.derive.nondim import Nondimensionalisation, nondimensionalise
 from gearsym.derive.reduce import reduce_rigid_body
+from gearsym.errors import ModelFileError
 from gearsym.models import load_train
 from gearsym.models.train import Train
 
@@ -149,6 +150,7 @@ def derive(
     train = model if isinstance(model, Train) else load_train(model, options=options)
     lag = lagrange(train)
     reduced = apply_mesh_coordinate(reduce_rigid_body(lag), train.options.mesh_coordinate)
+    _check_name_clashes(reduced, lag, train)
     if dimensional:
         eq, nd = reduced, None
         params = _physical_params(reduced, lag)
@@ -156,6 +158,20 @@ def derive(
         eq, nd = nondimensionalise(reduced, lag.catalogue)
         params = nd.appearing
     return DerivedModel(train, lag, reduced, eq, nd, first_order(eq, params))
+
+
+def _check_name_clashes(reduced: SecondOrder, lag: LagrangeEquations, train: Train) -> None:
+    """States and excitations are named by gearsym; no parameter may take one of their names."""
+    from gearsym.derive.groups import build_groups
+
+    taken = {c.symbol.name for c in reduced.coordinates} | {c.rate.name for c in reduced.coordinates}
+    taken |= {e.symbol.name for e in reduced.excitations}
+    params = {s.name for s in lag.catalogue.values}
+    params |= {g.symbol.name for g in build_groups(lag.catalogue)[0]}
+    clashes = sorted(taken & params)
+    if clashes:
+        raise ModelFileError([f"the parameter name {c!r} is also a state or excitation name; choose another"
+                              for c in clashes], source=train.source)
 
 
 def load_model(name_or_path: str | Path, **options: Any) -> DerivedModel:

@@ -12,6 +12,7 @@ import hashlib
 import json
 import tomllib
 from collections import deque
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -66,12 +67,14 @@ def train_from_table(data: dict[str, Any], *, source: str = "", options: dict[st
     title = top.text("title", required=False) or name
 
     opts = _options(top, options or {}, problems)
-    inertias = [_inertia(n, e, problems) for n, e in top.tables("inertias", required=True)]
-    shafts = [_shaft(n, e, problems) for n, e in top.tables("shafts")]
-    meshes = [_mesh(n, e, problems) for n, e in top.tables("meshes")]
+    inertia_tables = top.tables("inertias", required=True)
+    shaft_tables, mesh_tables = top.tables("shafts"), top.tables("meshes")
+    inertias = [_inertia(n, e, problems) for n, e in inertia_tables]
+    shafts = [_shaft(n, e, problems) for n, e in shaft_tables]
+    meshes = [_mesh(n, e, problems) for n, e in mesh_tables]
     drive = _drive(top.sub("drive", {"inertia", "torque", "power", "fluctuation"}), problems)
     load_reader = top.sub("load", {"inertia"})
-    load = load_reader.name("inertia") if load_reader else None
+    load = load_reader.name("inertia", symbol=False) if load_reader else None
     if load_reader is None:
         problems.add("load", "is required (a table with the load inertia)")
     operating = top.sub("operating", {"mesh_frequency"})
@@ -85,15 +88,25 @@ def train_from_table(data: dict[str, Any], *, source: str = "", options: dict[st
     inertias = [i for i in inertias if i is not None]
     shafts = [s for s in shafts if s is not None]
     meshes = [m for m in meshes if m is not None]
-    order = _check_topology(inertias, shafts, meshes, drive, load, problems)
-    if opts is not None and drive is not None and meshes:
+    # The topology is checked on the names as written, so that a bad value
+    # elsewhere in an element does not also report it as missing.
+    order = _check_topology(
+        [n for n, _ in inertia_tables],
+        [("shafts", n, e.get("a"), e.get("b")) for n, e in shaft_tables if isinstance(e, dict)],
+        [("meshes", n, e.get("a"), e.get("b")) for n, e in mesh_tables if isinstance(e, dict)],
+        drive.inertia if drive else None, load, problems,
+    )
+    if opts is not None and drive is not None and meshes and len(order) == len(inertia_tables):
         _check_option_fit(opts, drive, meshes, order, problems)
     _check_symbols(inertias, shafts, meshes, drive, mesh_frequency, problems)
     if problems:
         raise ModelFileError(problems.items, source=source)
 
     rank = {n: k for k, n in enumerate(order)}
-    upstream = lambda a, b: min(rank[a], rank[b])  # noqa: E731
+
+    def upstream(a: str, b: str) -> int:
+        return min(rank[a], rank[b])
+
     train = Train(
         name=name,
         title=title,
@@ -139,7 +152,7 @@ def _inertia(name: str, entry: Any, problems: Problems) -> Inertia | None:
 
 def _shaft(name: str, entry: Any, problems: Problems) -> Shaft | None:
     r = Reader(entry, f"shafts.{name}", problems, {"a", "b", "K", "C"})
-    a, b = r.name("a"), r.name("b")
+    a, b = r.name("a", symbol=False), r.name("b", symbol=False)
     K = r.quantity("K", f"K_{name}", sign="positive")
     C = r.quantity("C", f"C_{name}", sign="nonnegative")
     if None in (a, b, K, C):
@@ -176,7 +189,7 @@ def _harmonics(r: Reader, key: str, symbol: str, *, kinds: bool, phases: bool) -
 
 def _mesh(name: str, entry: Any, problems: Problems) -> Mesh | None:
     r = Reader(entry, f"meshes.{name}", problems, MESH_KEYS)
-    a, b = r.name("a"), r.name("b")
+    a, b = r.name("a", symbol=False), r.name("b", symbol=False)
     teeth_a = r.integer("teeth_a", required=False)
     teeth_b = r.integer("teeth_b", required=False)
     ra = r.quantity("ra", f"ra_{name}", sign="positive", required=not r.has("geometry"))
@@ -253,7 +266,7 @@ def _drive(r: Reader | None, problems: Problems) -> Drive | None:
     if r is None:
         problems.add("drive", "is required (a table with the drive inertia and its torque)")
         return None
-    inertia = r.name("inertia")
+    inertia = r.name("inertia", symbol=False)
     torque = r.quantity("torque", "T_D", required=False, sign="positive")
     power = r.quantity("power", "P", required=False, sign="positive")
     if not r.has("torque") and not r.has("power"):
@@ -287,41 +300,46 @@ def _renames(top: Reader, problems: Problems) -> tuple[tuple[str, str], ...]:
 
 # ---------------------------------------------------------------- whole-train checks
 
-def _check_topology(inertias, shafts, meshes, drive, load, problems: Problems) -> list[str]:
-    """Check names, connectivity and orientation; return inertias in train order."""
-    names = [i.name for i in inertias]
-    every = names + [s.name for s in shafts] + [m.name for m in meshes]
+def _check_topology(names, shafts, meshes, drive, load, problems: Problems) -> list[str]:
+    """Check names, connectivity and orientation; return inertias in train order.
+
+    ``shafts`` and ``meshes`` are ``(kind, name, a, b)`` as written in the file.
+    """
+    every = names + [el[1] for el in (*shafts, *meshes)]
     for dup in sorted({n for n in every if every.count(n) > 1}):
         problems.add("", f"the name {dup!r} is used by more than one element")
     known = set(names)
-    edges = []
-    for kind, items in (("shafts", shafts), ("meshes", meshes)):
-        for el in items:
-            for end in ("a", "b"):
-                other = getattr(el, end)
-                if other not in known:
-                    problems.add(f"{kind}.{el.name}.{end}", f"names the missing inertia {other!r}")
-            if el.a == el.b:
-                problems.add(f"{kind}.{el.name}", "joins an inertia to itself")
-            edges.append((el.a, el.b))
-    for where, ref in (("drive.inertia", drive.inertia if drive else None), ("load.inertia", load)):
+    edges, dangling = [], False
+    for kind, name, a, b in (*shafts, *meshes):
+        for end, other in (("a", a), ("b", b)):
+            if isinstance(other, str) and other not in known:
+                problems.add(f"{kind}.{name}.{end}", f"names the missing inertia {other!r}")
+                dangling = True
+        if not (isinstance(a, str) and isinstance(b, str)):
+            dangling = True
+            continue
+        if a == b:
+            problems.add(f"{kind}.{name}", "joins an inertia to itself")
+        edges.append((a, b))
+    for where, ref in (("drive.inertia", drive), ("load.inertia", load)):
         if ref is not None and ref not in known:
             problems.add(where, f"names the missing inertia {ref!r}")
+            dangling = True
     if not meshes:
         problems.add("meshes", "a train needs at least one mesh")
-    geared = [g for m in meshes for g in (m.a, m.b)]
+    geared = [g for m in meshes for g in m[2:]]
     for dup in sorted({g for g in geared if geared.count(g) > 1}):
         problems.add("meshes", f"inertia {dup!r} is in more than one mesh (idler gears are not supported)")
-    if drive and load and drive.inertia == load:
+    if drive is not None and drive == load:
         problems.add("load.inertia", "must differ from the drive inertia")
-    if problems or not inertias or drive is None:
+    if dangling or drive is None or drive not in known:
         return names
 
     adjacency = {n: [] for n in names}
     for a, b in edges:
         adjacency[a].append(b)
         adjacency[b].append(a)
-    order, seen, queue = [], {drive.inertia}, deque([drive.inertia])
+    order, seen, queue = [], {drive}, deque([drive])
     while queue:
         node = queue.popleft()
         order.append(node)
@@ -332,15 +350,15 @@ def _check_topology(inertias, shafts, meshes, drive, load, problems: Problems) -
     missing = [n for n in names if n not in seen]
     if missing:
         problems.add("", f"the train is disconnected: {', '.join(missing)} cannot be reached from "
-                         f"the drive inertia {drive.inertia!r} through shafts and meshes")
+                         f"the drive inertia {drive!r} through shafts and meshes")
         return names
     if len(edges) != len(names) - 1:
         problems.add("", "the train has a closed loop of shafts and meshes; gearsym reduces open chains only")
         return names
     rank = {n: k for k, n in enumerate(order)}
-    for m in meshes:
-        if rank[m.a] > rank[m.b]:
-            problems.add(f"meshes.{m.name}", f"gear a ({m.a!r}) must be the drive-side gear; swap a and b")
+    for _, name, a, b in meshes:
+        if rank[a] > rank[b]:
+            problems.add(f"meshes.{name}", f"gear a ({a!r}) must be the drive-side gear; swap a and b")
     return order
 
 
@@ -395,6 +413,4 @@ def _check_symbols(inertias, shafts, meshes, drive, mesh_frequency, problems: Pr
 def _with_hash(train: Train, data: dict[str, Any], opts: Options) -> Train:
     blob = json.dumps({"model": data, "options": opts.as_dict()}, sort_keys=True, default=str)
     digest = hashlib.sha256(blob.encode()).hexdigest()[:16]
-    from dataclasses import replace
-
     return replace(train, content_hash=digest)

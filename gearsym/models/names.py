@@ -21,12 +21,17 @@ C_KEYWORDS = frozenset(
 # Names the symbolic and numeric layers already use for something else.
 RESERVED = frozenset(
     """t tau y dy p J h sin cos tan exp log sqrt pi E I S N O Q oo nan inf abs sign Mod
-    Piecewise sinc floor ceiling Max Min fmod pow math np numpy sympy lambda""".split()
+    Piecewise sinc floor ceiling Max Min fmod pow math np numpy sympy lambda
+    m_e L_ref omega_ref c1""".split()
 )
 
 
-def identifier_problem(name: object) -> str | None:
-    """Return why ``name`` cannot be used as an identifier, or ``None`` if it can."""
+def identifier_problem(name: object, *, symbol: bool = True) -> str | None:
+    """Return why ``name`` cannot be used as an identifier, or ``None`` if it can.
+
+    ``symbol=False`` is for element names, which only ever appear inside
+    longer symbols (``J_p``, ``theta_p``), so the reserved words are allowed.
+    """
     if not isinstance(name, str):
         return f"{name!r} is not a string"
     if not _IDENT.match(name):
@@ -36,6 +41,6 @@ def identifier_problem(name: object) -> str | None:
         )
     if keyword.iskeyword(name) or name in C_KEYWORDS:
         return f"{name!r} is a Python or C keyword"
-    if name in RESERVED:
+    if symbol and name in RESERVED:
         return f"{name!r} is reserved"
     return None

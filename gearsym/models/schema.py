@@ -71,11 +71,11 @@ class Reader:
             return None
         return value
 
-    def name(self, key: str, *, required: bool = True) -> str | None:
+    def name(self, key: str, *, required: bool = True, symbol: bool = True) -> str | None:
         value = self.text(key, required=required)
         if value is None:
             return None
-        problem = identifier_problem(value)
+        problem = identifier_problem(value, symbol=symbol)
         if problem:
             self.fail(key, problem)
             return None
@@ -143,7 +143,7 @@ class Reader:
             return []
         out = []
         for name, entry in value.items():
-            problem = identifier_problem(name)
+            problem = identifier_problem(name, symbol=False)
             if problem:
                 self.problems.add(f"{self.path(key)}.{name}", problem)
                 continue
