@@ -58,6 +58,10 @@ class Nondimensionalisation:
             sc.stiffness.name: float(physical[sc.stiffness]),
         }
 
+    def omega_ref(self, physical: dict[sp.Symbol, float]) -> float:
+        """The reference angular frequency [rad/s] at a physical parameter set: ``tau = omega_ref*t``."""
+        return float(self.scales.physical()[OMEGA].subs(physical))
+
     def to_physical(self, dimensionless: dict[str, float], scales: dict[str, float]) -> dict[str, float]:
         """Recover every physical value from dimensionless values and the scales."""
         values = {g.symbol: dimensionless[g.symbol.name] for g in self.groups}

@@ -100,7 +100,8 @@ def train_from_table(data: dict[str, Any], *, source: str = "", options: dict[st
         _check_option_fit(opts, drive, meshes, order, problems)
     _check_symbols(inertias, shafts, meshes, drive, mesh_frequency, problems)
     if problems:
-        raise ModelFileError(problems.items, source=source)
+        only_options = problems.options == len(problems.items)
+        raise (OptionError if only_options else ModelFileError)(problems.items, source=source)
 
     rank = {n: k for k, n in enumerate(order)}
 
@@ -141,6 +142,7 @@ def _options(top: Reader, overrides: dict[str, Any], problems: Problems) -> Opti
     except OptionError as err:
         for p in err.problems:
             problems.add("", p)
+        problems.options += len(err.problems)
         return None
 
 

@@ -20,6 +20,7 @@ class Problems:
 
     def __init__(self) -> None:
         self.items: list[str] = []
+        self.options = 0  # how many of the items are bad option values
 
     def add(self, where: str, message: str) -> None:
         self.items.append(f"{where}: {message}" if where else message)

@@ -1,0 +1,124 @@
+"""Shared test scenarios: published parameter sets and numeric views of derived models.
+
+Many tests use these. Values come from the source papers (via
+``../shared/spec/models.md``), never from gearsym itself.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+import sympy as sp
+
+from gearsym.derive.pipeline import DerivedModel, derive
+
+BUILTINS = ("neither_shaft", "one_shaft", "both_shafts", "micro_segment", "kahraman_sdof", "two_stage")
+
+# Aihara & Sakamoto (2022), section 4 of models.md.
+AIHARA_NEITHER = {"zeta": 0.1, "eta": 7.0, "ka": 0.1, "ea": 1.0, "phi_e": math.pi / 2, "T": 1.0}
+AIHARA_ONE = AIHARA_NEITHER | {"ks2": 0.1, "zeta_s2": 0.1, "I_L": 20.0, "mu": 0.5}
+AIHARA_BOTH = AIHARA_ONE | {"ks1": 0.1, "zeta_s1": 0.1, "I_D": 20.0}
+AIHARA_SETS = {"neither_shaft": AIHARA_NEITHER, "one_shaft": AIHARA_ONE, "both_shafts": AIHARA_BOTH}
+
+# Kahraman-Singh SDOF, section 5.
+KAHRAMAN = {"zeta": 0.05, "Fm": 0.1, "F1": 0.01, "F2": 0.004, "F3": 0.002,
+            "ka1": -0.2, "ka2": -0.1, "ka3": -0.05, "omega": 0.5}
+
+# Huang & Xiong (2016), Tables 1 and 2.
+HUANG_TABLE2_KA = [-6.541e-1, -6.419e-1, -2.142e-1, -6.351e-2, -4.607e-2, 1.491e-2, 1.028e-2, 8.566e-3]
+HUANG_TABLE2_KB = [-2.101e-4, -2.997e-4, -1.55e-4, -6.556e-05, -6.824e-05, 2.454e-06, 1.405e-05, -7.323e-07]
+HUANG_KM = 8.622          # N/um per mm of face width
+HUANG_DM_MM = -0.01078    # mm
+HUANG = {"teeth": 45, "module": 2e-3, "face_mm": 20.0, "J": 9.988e-4, "b": 20e-6, "P": 200e3,
+         "pressure_angle_deg": 20.0, "eps_geometric": 1.736}
+
+
+@lru_cache(maxsize=None)
+def model(name: str, dimensional: bool = False, options: tuple = ()) -> DerivedModel:
+    """A derived built-in model, cached across tests (derivation is the slow part)."""
+    return derive(name, options=dict(options) or None, dimensional=dimensional)
+
+
+class Numeric:
+    """Numeric views of a derived model by lambdify (tests only; the engine never does this).
+
+    Excitations are evaluated on their own (profile coefficients once per
+    parameter set) and passed to the right-hand side as values, which keeps
+    the lambdified expressions small.
+    """
+
+    def __init__(self, m: DerivedModel):
+        eq = m.equations
+        self.model = m
+        self.constants = [e for e in eq.excitations if e.kind == "profile_coefficient"]
+        self.timed = [e for e in eq.excitations if e.kind != "profile_coefficient"]
+        csyms = [c.symbol for c in self.constants]
+        self._const = sp.lambdify((eq.params,), [c.definition for c in self.constants], modules="numpy")
+        self._timed = sp.lambdify((eq.time, eq.params, csyms), [e.definition for e in self.timed], modules="numpy")
+        self._cache: dict = {}
+
+    def _p(self, params):
+        return [params[s.name] for s in self.model.equations.params]
+
+    def excitations(self, t, params) -> dict[str, float]:
+        p = self._p(params)
+        consts = list(np.atleast_1d(self._const(p))) if self.constants else []
+        values = self._timed(t, p, consts) if self.timed else []
+        return {e.symbol.name: float(v) for e, v in zip(self.timed, values)}
+
+    def _function(self, key, exprs):
+        if key not in self._cache:
+            eq = self.model.equations
+            args = (eq.time, eq.states, eq.params, [e.symbol for e in self.timed])
+            self._cache[key] = sp.lambdify(args, exprs, modules="numpy")
+        return self._cache[key]
+
+    def rhs(self, region: tuple[str, ...] | None = None):
+        eq = self.model.equations
+        if region is None:
+            exprs = self.model.rhs_piecewise
+        else:
+            exprs = next(r for r in self.model.regions if r.regions == region).rhs
+        fn = self._function(("rhs", region), list(exprs))
+
+        def call(t, y, params):
+            ex = self.excitations(t, params)
+            return np.array(fn(t, list(y), self._p(params), [ex[e.symbol.name] for e in self.timed]), dtype=float)
+
+        return call
+
+    def jacobian(self, region: tuple[str, ...]):
+        system = next(r for r in self.model.regions if r.regions == region)
+        fn = self._function(("jac", region), system.jacobian)
+
+        def call(t, y, params):
+            ex = self.excitations(t, params)
+            return np.array(fn(t, list(y), self._p(params), [ex[e.symbol.name] for e in self.timed]), dtype=float)
+
+        return call
+
+
+_NUMERIC: dict[int, Numeric] = {}
+
+
+def numeric(m: DerivedModel) -> Numeric:
+    if id(m) not in _NUMERIC:
+        _NUMERIC[id(m)] = Numeric(m)
+    return _NUMERIC[id(m)]
+
+
+def numeric_rhs(m: DerivedModel, region: tuple[str, ...] | None = None):
+    """``F(t, y, params)`` of the derived equations, piecewise or in one region."""
+    return numeric(m).rhs(region)
+
+
+def numeric_jacobian(m: DerivedModel, region: tuple[str, ...]):
+    """The derived region Jacobian as ``J(t, y, params)``."""
+    return numeric(m).jacobian(region)
+
+
+def excitation_values(m: DerivedModel, t: float, params: dict[str, float]) -> dict[str, float]:
+    """Every time-dependent excitation's value at time ``t``."""
+    return numeric(m).excitations(t, params)
