@@ -80,7 +80,7 @@ def add_doc(sub) -> None:
 
 
 def run_doc(args) -> int:
-    from gearsym.docs_models import render_models_page
+    from gearsym.derive.docpage import render_models_page
 
     Path(args.out).write_text(render_models_page(), encoding="utf-8")
     print(f"wrote {args.out}")

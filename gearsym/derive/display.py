@@ -133,22 +133,43 @@ def _short(expr: sp.Expr, limit: int = 400) -> str:
     return text if len(text) <= limit else text[:limit] + f" ... ({len(text)} characters; see --format json)"
 
 
+def latex_names(model: "DerivedModel") -> dict[sp.Symbol, str]:
+    """LaTeX names: rates as primes (or dots in physical time), error derivatives likewise."""
+    dot = (lambda s: rf"\dot{{{s}}}") if model.dimensional else (lambda s: f"{s}'")
+    ddot = (lambda s: rf"\ddot{{{s}}}") if model.dimensional else (lambda s: f"{s}''")
+    names = {}
+    for c in model.second_order.coordinates:
+        base = sp.latex(c.symbol)
+        names[c.symbol] = base
+        names[c.rate] = dot(base)
+    for e in model.second_order.excitations:
+        if e.kind in ("error_rate", "error_accel"):
+            base = sp.latex(sp.Symbol(f"e_{e.mesh}"))
+            names[e.symbol] = dot(base) if e.kind == "error_rate" else ddot(base)
+    return names
+
+
 def as_latex(model: "DerivedModel") -> str:
     """The derived equations as one LaTeX ``aligned`` block (for Jupyter and the docs)."""
+    names = latex_names(model)
+
+    def tex(expr):
+        return sp.latex(expr, symbol_names=names)
+
     rows = []
     tvar = r"\tau" if not model.dimensional else "t"
     for c, rhs in _equation_rows(model):
         acc = rf"{sp.latex(c.symbol)}''" if not model.dimensional else rf"\ddot{{{sp.latex(c.symbol)}}}"
-        rows.append(rf"{acc} &= {sp.latex(rhs)}")
+        rows.append(rf"{acc} &= {tex(rhs)}")
     for lhs, rhs in _law_lines(model, latex=True):
         rows.append(rf"{lhs} &= {rhs}")
     for e in model.second_order.excitations:
         if e.kind == "profile_coefficient":
             continue
         if sp.count_ops(e.definition) < 150:
-            rows.append(rf"{sp.latex(e.symbol)}({tvar}) &= {sp.latex(e.definition)}")
+            rows.append(rf"{tex(e.symbol)}({tvar}) &= {tex(e.definition)}")
         else:
-            rows.append(rf"{sp.latex(e.symbol)}({tvar}) &: \text{{{e.text} ({sp.count_ops(e.definition)} operations)}}")
+            rows.append(rf"{tex(e.symbol)}({tvar}) &: \text{{{e.text} ({sp.count_ops(e.definition)} operations)}}")
     return r"$\displaystyle \begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}$"
 
 

@@ -34,7 +34,7 @@ OPTION_SPECS: tuple[OptionSpec, ...] = (
     ),
     OptionSpec(
         "backlash_origin", "center", ("center", "contact"), None,
-        "`center`: dead zone |delta| <= b (Huang Eq. 4). `contact`: origin at drive-side "
+        "`center`: dead zone abs(delta) <= b (Huang Eq. 4). `contact`: origin at drive-side "
         "contact, dead zone -2b < delta < 0. The two are the same system shifted by b.",
     ),
     OptionSpec(

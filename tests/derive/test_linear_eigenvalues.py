@@ -18,7 +18,7 @@ from gearsym.models.loader import read_model_file, train_from_table
 from tests.scenarios import excitation_values
 
 
-def linear_train(name):
+def linear_train(name, **options):
     data = copy.deepcopy(read_model_file(resolve(name)))
     for mesh in data["meshes"].values():
         for term in mesh["stiffness"].get("terms", []):
@@ -32,7 +32,7 @@ def linear_train(name):
             b["value"] = 0.0
         else:
             mesh["backlash"] = 0.0
-    return train_from_table(data, source=name, options={"length_scale": "static_deflection"})
+    return train_from_table(data, source=name, options={"length_scale": "static_deflection"} | options)
 
 
 def value(q):
@@ -95,9 +95,10 @@ def test_dimensional_eigenvalues(name):
     assert np.min(np.abs(got)) > 1e-6 * np.max(np.abs(got)), "no zero eigenvalue remains"
 
 
+@pytest.mark.parametrize("time_scale", ["file", "mesh", "gear", "0.3"])
 @pytest.mark.parametrize("name", ["one_shaft", "both_shafts", "two_stage"])
-def test_dimensionless_eigenvalues_times_omega_ref(name):
-    train = linear_train(name)
+def test_dimensionless_eigenvalues_times_omega_ref(name, time_scale):
+    train = linear_train(name, **({} if time_scale == "file" else {"time_scale": time_scale}))
     model = derive(train)
     omega_ref = model.nondim.omega_ref(model.lagrange.catalogue.values)
     got = derived_eigenvalues(model) * omega_ref
