@@ -146,7 +146,8 @@ def nondimensionalise(red: SecondOrder, cat: Catalogue) -> tuple[SecondOrder, No
     excitations = []
     for e in red.excitations:
         if e.kind == "profile_coefficient":
-            definition = e.definition.xreplace(homogeneous)
+            with sp.evaluate(False):  # a renaming: re-evaluating every sinc node gains nothing
+                definition = e.definition.xreplace(homogeneous)
         else:
             definition = elim(e.definition.xreplace({red.time: tau / W} | constants) / scales_of[e.symbol])
         excitations.append(Excitation(e.symbol, definition, e.kind, e.mesh, e.text))
