@@ -165,26 +165,28 @@ def _shaft(name: str, entry: Any, problems: Problems) -> Shaft | None:
 def _harmonics(r: Reader, key: str, symbol: str, *, kinds: bool, phases: bool) -> tuple[Harmonic, ...]:
     """Fourier terms: ``[{order, amplitude, kind?, phase?}, ...]``.
 
-    ``symbol`` is a pattern with ``{kind}`` and ``{order}`` for the default symbols.
+    ``symbol`` is a pattern with ``{what}``, ``{kind}`` and ``{order}`` for
+    the default symbols (``what`` is ``phi_`` for a phase).
     """
     out = []
+    allowed = {"order", "amplitude"} | ({"kind"} if kinds else set()) | ({"phase"} if phases else set())
     for k, entry in enumerate(r.array(key)):
-        allowed = {"order", "amplitude"} | ({"kind"} if kinds else set()) | ({"phase"} if phases else set())
         t = Reader(entry, f"{r.path(key)}[{k}]", r.problems, allowed)
         order = t.integer("order")
-        kind = t.text("kind", choices=("cos", "sin"), required=False) or "cos" if kinds else "cos"
-        if order is None or kind is None:
+        kind = t.text("kind", choices=("cos", "sin"), required=False) if kinds else None
+        if order is None or (t.has("kind") and kind is None):
             continue
-        letter = "a" if kind == "cos" else "b"
-        amp = t.quantity("amplitude", symbol.format(kind=letter, order=order, what=""))
+        kind = kind or "cos"
+        names = {"kind": "a" if kind == "cos" else "b", "order": order}
+        amp = t.quantity("amplitude", symbol.format(what="", **names))
         phase = None
         if phases:
-            phase = t.quantity("phase", symbol.format(kind=letter, order=order, what="phi_"),
-                               required=False) or Quantity(symbol.format(kind=letter, order=order, what="phi_"), 0.0)
+            phase_symbol = symbol.format(what="phi_", **names)
+            phase = t.quantity("phase", phase_symbol, required=False) or Quantity(phase_symbol, 0.0)
         if amp is not None:
             out.append(Harmonic(order, kind, amp, phase))
     seen = [(h.order, h.kind) for h in out]
-    for dup in {s for s in seen if seen.count(s) > 1}:
+    for dup in sorted({s for s in seen if seen.count(s) > 1}):
         r.fail(key, f"term of order {dup[0]} ({dup[1]}) is given twice")
     return tuple(out)
 
