@@ -54,3 +54,7 @@ class DerivationError(GearsymError):
     This signals a train outside what gearsym supports (for example a closed
     kinematic loop), never a silent approximation.
     """
+
+
+class CompileError(GearsymError):
+    """The C compiler rejected generated code (a gearsym bug worth reporting)."""

@@ -87,4 +87,41 @@ def run_doc(args) -> int:
     return 0
 
 
-REGISTRY = (add_models, add_derive, add_demo, add_doc)
+def add_generate(sub) -> None:
+    p = sub.add_parser("generate", help="write generated/<model>/ (C, Python, README) for built-in models")
+    p.add_argument("models", nargs="*", metavar="MODEL", help="models to generate (default: every built-in)")
+    p.add_argument("--out", default="generated", help="output directory (default ./generated)")
+    p.add_argument("--check", action="store_true",
+                   help="regenerate into a temporary directory and exit 1, naming each stale file, if anything differs")
+    p.set_defaults(run=run_generate)
+
+
+def run_generate(args) -> int:
+    import sys
+
+    from gearsym.codegen.render import check_generated, write_bundle
+    from gearsym.derive.pipeline import derive
+    from gearsym.models import builtin_models
+
+    names = args.models or list(builtin_models())
+    bundles = []
+    for name in names:
+        print(f"generating {name} ...", file=sys.stderr, flush=True)
+        bundles.append(derive(name).bundle)
+    if args.check:
+        stale = check_generated(bundles, Path(args.out))
+        for path in stale:
+            print(f"stale: {path}")
+        if stale:
+            print(f"gearsym: {len(stale)} generated file(s) are stale; run 'gearsym generate' and review the diff",
+                  file=sys.stderr)
+            return 1
+        print(f"generated code is fresh ({len(bundles)} models)")
+        return 0
+    for bundle in bundles:
+        for path in write_bundle(bundle, Path(args.out)):
+            print(f"wrote {path}")
+    return 0
+
+
+REGISTRY = (add_models, add_derive, add_generate, add_demo, add_doc)

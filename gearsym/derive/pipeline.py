@@ -8,6 +8,7 @@ intermediate value so a user can stop and inspect any of them.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -72,6 +73,32 @@ class DerivedModel:
         return self.equations.dimensional
 
     @property
+    def title(self) -> str:
+        return self.train.title
+
+    @property
+    def model_hash(self) -> str:
+        """Hash of the model file, its options and the chosen form (physical or dimensionless)."""
+        form = "dimensional" if self.dimensional else "dimensionless"
+        return hashlib.sha256(f"{self.train.content_hash}:{form}".encode()).hexdigest()[:16]
+
+    @cached_property
+    def period(self) -> sp.Expr:
+        """Forcing period: one mesh period of the first mesh, ``2 pi / omega`` (or ``2 pi / omega_m``).
+
+        Excitations at other frequencies (``rho_e``, ``rho_p``, further meshes)
+        repeat over it only when their ratios are whole numbers.
+        """
+        omega_m = self.lagrange.catalogue.omega_m
+        if self.nondim is None:
+            return 2 * sp.pi / omega_m
+        from gearsym.derive.groups import OMEGA
+        from gearsym.derive.nondim import eliminate
+
+        rate = sp.expand(eliminate(omega_m, self.nondim.eliminations, OMEGA, self.nondim.scales) / self.nondim.scales.omega)
+        return 2 * sp.pi / rate
+
+    @property
     def state_names(self) -> tuple[str, ...]:
         return tuple(s.name for s in self.equations.states)
 
@@ -101,6 +128,43 @@ class DerivedModel:
     def rhs_piecewise(self) -> tuple[sp.Expr, ...]:
         """``F`` valid in every region, with the excitations still as symbols."""
         return piecewise_rhs(self.equations)
+
+    @cached_property
+    def bundle(self):
+        """The generated sources (:class:`~gearsym.codegen.render.CodeBundle`), made once."""
+        from gearsym.codegen.render import generate
+
+        return generate(self)
+
+    def compile(
+        self,
+        *,
+        backend: str = "c",
+        params: dict[str, float] | None = None,
+        dimensional: bool = False,
+    ):
+        """Generate, compile (cached) and load this model as a :class:`~gearsym.compile.system.System`.
+
+        Parameters
+        ----------
+        backend : {"c", "python"}
+            ``"c"`` falls back to Python, saying so once, when there is no C compiler.
+        params : dict, optional
+            Parameter values overriding the model file's set.
+        dimensional : bool
+            Compile the physical form instead of the dimensionless one.
+
+        Examples
+        --------
+        >>> system = derive("neither_shaft").compile(backend="python", params={"omega": 1.2})
+        >>> system.params["omega"], system.state_names
+        (1.2, ('x_m', 'x_m_d'))
+        """
+        from gearsym.compile.system import build_system
+
+        model = self if dimensional == self.dimensional else derive(self.train, dimensional=dimensional)
+        check = model.nondim.check if model.nondim is not None else None
+        return build_system(model.bundle, backend=backend, params=dict(model.params) | dict(params or {}), check=check)
 
     def text(self) -> str:
         from gearsym.derive.display import as_text

@@ -1,0 +1,1 @@
+"""Code generation: derived equations to reviewed Python and C source."""

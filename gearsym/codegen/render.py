@@ -1,0 +1,140 @@
+"""Render a derived model into source files through the jinja2 templates.
+
+``generate(model)`` returns a :class:`CodeBundle` (file name to text).
+``write_bundle`` writes it; ``check_generated`` regenerates into a temporary
+directory and lists the files that differ from the committed ones.
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import jinja2
+import sympy as sp
+
+from gearsym._version import __version__
+from gearsym.codegen.kernel import Kernel, build_kernel
+from gearsym.codegen.printers import c_code, py_code
+
+
+def templates_dir() -> Path:
+    """The ``templates/`` folder: installed as package data, or beside the package in a checkout."""
+    try:
+        from importlib.resources import files
+
+        path = Path(str(files("gearsym.templates")))
+        if (path / "c").is_dir():
+            return path
+    except (ModuleNotFoundError, TypeError):
+        pass
+    return Path(__file__).resolve().parents[2] / "templates"
+
+
+@dataclass(frozen=True)
+class CodeBundle:
+    """Generated sources of one model: ``files`` maps a file name to its text."""
+
+    name: str
+    model_hash: str
+    files: dict[str, str]
+    kernel: Kernel
+
+    @property
+    def c_source(self) -> str:
+        return self.files["model.c"]
+
+    @property
+    def py_source(self) -> str:
+        return self.files["model.py"]
+
+
+def _environment(directory: Path | None = None) -> jinja2.Environment:
+    return jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(directory or templates_dir())),
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
+        autoescape=False,
+    )
+
+
+def _context(k: Kernel, printer) -> dict:
+    def stmts(items):
+        return [(name, printer(expr)) for name, expr in items]
+
+    return {
+        "prepare": stmts(k.prepare),
+        "excite": stmts(k.excite),
+        "excite_out": [printer(e) for e in k.excite_out],
+        "law_statements": stmts(k.law_statements),
+        "shared": stmts(k.shared),
+        "rhs_out": [printer(e) for e in k.rhs_out],
+        "jac_only": stmts(k.jac_only),
+        "jac_out": [(r, c, printer(e)) for r, c, e in k.jac_out],
+        "chunks": [
+            {"index": ch.index, "statements": stmts(ch.statements),
+             "outputs": [(r, c, printer(e)) for r, c, e in ch.outputs]}
+            for ch in k.chunks
+        ],
+        "switching": stmts(k.switching),
+        "switching_out": [printer(e) for e in k.switching_out],
+        "period": printer(k.period) if k.period is not None else "0.0",
+        "events": [(printer(r), printer(o)) for r, o in k.events],
+    }
+
+
+def generate(model, *, chunk_ops: int = 4000, template_dir: Path | None = None) -> CodeBundle:
+    """Generate the C and Python sources and the README of a derived model.
+
+    ``model`` is a :class:`~gearsym.derive.pipeline.DerivedModel` (or any
+    object with ``name``, ``model_hash``, ``equations``, ``switching``,
+    ``period`` and ``text()``).
+
+    Examples
+    --------
+    >>> from gearsym.derive.pipeline import derive
+    >>> bundle = generate(derive("kahraman_sdof"))
+    >>> sorted(bundle.files)
+    ['README.md', 'model.c', 'model.py']
+    """
+    switching = [(s.name, s.expr) for s in model.switching]
+    kernel = build_kernel(model.name, model.model_hash, model.equations, switching, model.period,
+                          chunk_ops=chunk_ops)
+    env = _environment(template_dir)
+    header = {"title": model.title, "gearsym": __version__, "sympy": sp.__version__}
+    names = json.dumps({"state": list(kernel.state_names), "param": list(kernel.param_names),
+                        "derived": list(kernel.derived_names), "switching": list(kernel.switching_names)})
+    files = {
+        "model.c": env.get_template("c/model.c.j2").render(
+            k=kernel, header=header, names_json=names.replace('"', '\\"'), **_context(kernel, c_code)),
+        "model.py": env.get_template("python/model.py.j2").render(k=kernel, header=header, **_context(kernel, py_code)),
+        "README.md": env.get_template("md/README.md.j2").render(k=kernel, header=header,
+                                                                equations_text=model.text()),
+    }
+    return CodeBundle(model.name, model.model_hash, files, kernel)
+
+
+def write_bundle(bundle: CodeBundle, out: Path) -> list[Path]:
+    """Write the bundle into ``out/<model>/``; return the paths written."""
+    folder = Path(out) / bundle.name
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, text in sorted(bundle.files.items()):
+        path = folder / name
+        path.write_text(text, encoding="utf-8")
+        written.append(path)
+    return written
+
+
+def check_generated(bundles: list[CodeBundle], out: Path) -> list[str]:
+    """Regenerate into a temporary directory; return the committed files that are stale or missing."""
+    stale = []
+    with tempfile.TemporaryDirectory(prefix="gearsym-check-") as tmp:
+        for bundle in bundles:
+            for fresh in write_bundle(bundle, Path(tmp)):
+                committed = Path(out) / bundle.name / fresh.name
+                if not committed.is_file() or committed.read_text(encoding="utf-8") != fresh.read_text(encoding="utf-8"):
+                    stale.append(str(committed))
+    return stale
