@@ -23,8 +23,7 @@ from gearsym.derive.lagrange import LagrangeEquations, lagrange
 from gearsym.derive.mesh_coordinate import apply_mesh_coordinate
 from gearsym.derive.nondim import Nondimensionalisation, nondimensionalise
 from gearsym.derive.reduce import reduce_rigid_body
-from gearsym.errors import ModelFileError
-from gearsym.models import load_train
+from gearsym.errors import ModelFileError, OptionError
 from gearsym.models.train import Train
 
 
@@ -196,6 +195,8 @@ def derive(
 ) -> DerivedModel:
     """Derive the reduced equations of a built-in model, a model file, or a :class:`Train`.
 
+    An ``ode`` model file gives an :class:`~gearsym.derive.ode.OdeModel` instead.
+
     Parameters
     ----------
     model : str, Path or Train
@@ -211,7 +212,17 @@ def derive(
     >>> model.state_names
     ('u_m', 'u_m_d', 'Theta_s2', 'Theta_s2_d')
     """
-    train = model if isinstance(model, Train) else load_train(model, options=options)
+    if isinstance(model, Train):
+        train = model
+    else:
+        from gearsym.derive.ode import derive_ode
+        from gearsym.models import load_spec
+
+        train = load_spec(model, options=options)
+        if not isinstance(train, Train):
+            if dimensional:
+                raise OptionError(f"{train.name}: an ode model has no dimensional form")
+            return derive_ode(train)
     lag = lagrange(train)
     reduced = apply_mesh_coordinate(reduce_rigid_body(lag), train.options.mesh_coordinate)
     _check_name_clashes(reduced, lag, train)

@@ -23,4 +23,19 @@ def load_train(name_or_path: str | Path, *, options: dict[str, Any] | None = Non
     return load_train_file(resolve(name_or_path), options=options)
 
 
-__all__ = ["OPTION_SPECS", "Options", "Train", "builtin_models", "load_train", "resolve", "train_from_table"]
+def load_spec(name_or_path: str | Path, *, options: dict[str, Any] | None = None):
+    """Load any model file: a :class:`Train` (``kind = "train"``) or an ``OdeSpec`` (``kind = "ode"``)."""
+    from gearsym.errors import OptionError
+    from gearsym.models.loader import read_model_file
+    from gearsym.models.ode import ode_from_table
+
+    path = resolve(name_or_path)
+    data = read_model_file(path)
+    if isinstance(data, dict) and data.get("kind") == "ode":
+        if options:
+            raise OptionError(f"{path}: an ode model has no convention options ({', '.join(options)})")
+        return ode_from_table(data, source=str(path))
+    return train_from_table(data, source=str(path), options=options)
+
+
+__all__ = ["load_spec", "OPTION_SPECS", "Options", "Train", "builtin_models", "load_train", "resolve", "train_from_table"]

@@ -61,7 +61,8 @@ def train_from_table(data: dict[str, Any], *, source: str = "", options: dict[st
     top = Reader(data, "", problems, TOP_KEYS)
     kind = top.text("kind", required=False) or "train"
     if kind != "train":
-        problems.add("kind", f"{kind!r} is not a model kind gearsym knows (known: train)")
+        hint = " (an ode model: use gearsym.derive or gearsym.load_model)" if kind == "ode" else ""
+        problems.add("kind", f"{kind!r} is not a gear train{hint}; model kinds: train, ode")
         raise ModelFileError(problems.items, source=source)
     name = top.name("name") or "unnamed"
     title = top.text("title", required=False) or name

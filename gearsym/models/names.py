@@ -20,8 +20,9 @@ C_KEYWORDS = frozenset(
 
 # Names the symbolic and numeric layers already use for something else.
 RESERVED = frozenset(
-    """t tau y dy p J h sin cos tan exp log sqrt pi E I S N O Q oo nan inf abs sign Mod
-    Piecewise sinc floor ceiling Max Min fmod pow math np numpy sympy lambda
+    """t tau sin cos tan exp log sqrt sinh cosh tanh asin acos atan atan2 pi E I S N O Q oo nan inf
+    abs sign Mod Piecewise sinc floor ceiling Max Min fmod pow math np numpy sympy lambda deadzone step
+    True False None
     m_e L_ref omega_ref c1""".split()
 )
 

@@ -1,0 +1,104 @@
+"""Derivation of an expression model (``kind = "ode"``): parse, then the Jacobian.
+
+An :class:`OdeModel` offers what code generation and compilation need, like
+:class:`~gearsym.derive.pipeline.DerivedModel`: ``equations``, ``switching``,
+``period``, ``params``, ``bundle`` and ``compile``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any
+
+import sympy as sp
+
+from gearsym.derive.equations import Equations
+from gearsym.derive.jacobian import Switching
+from gearsym.errors import OptionError
+from gearsym.models.ode import OdeSpec, parse
+
+
+@dataclass(frozen=True)
+class OdeModel:
+    """A parsed expression model.
+
+    Examples
+    --------
+    >>> from gearsym.derive.pipeline import derive
+    >>> model = derive("tests/data/ode/mathieu.toml")
+    >>> model.state_names, str(model.period)
+    (('y', 'v'), 'pi')
+    """
+
+    spec: OdeSpec
+    equations: Equations
+    switching: tuple[Switching, ...]
+    period: sp.Expr | None
+
+    name = property(lambda self: self.spec.name)
+    title = property(lambda self: self.spec.title)
+    model_hash = property(lambda self: self.spec.content_hash)
+    dimensional = property(lambda self: False)
+    state_names = property(lambda self: tuple(s.name for s in self.equations.states))
+    param_names = property(lambda self: tuple(p.name for p in self.equations.params))
+
+    @property
+    def params(self) -> dict[str, float]:
+        return dict(self.spec.parameters)
+
+    @cached_property
+    def bundle(self):
+        from gearsym.codegen.render import generate
+
+        return generate(self)
+
+    def compile(self, *, backend: str = "c", params: dict[str, float] | None = None, dimensional: bool = False):
+        """Generate, compile (cached) and load; see :meth:`DerivedModel.compile`."""
+        from gearsym.compile.system import build_system
+
+        if dimensional:
+            raise OptionError(f"{self.name}: an ode model has no dimensional form")
+        return build_system(self.bundle, backend=backend, params=self.params | dict(params or {}))
+
+    def text(self) -> str:
+        eq = self.equations
+        lines = [f"{self.name}: {self.title}", f"  model hash {self.model_hash}", "", "Equations:"]
+        lines += [f"  {s}' = {f}" for s, f in zip(eq.states, eq.rhs)]
+        lines += ["", "Parameters:"] + [f"  {k} = {v:.12g}" for k, v in self.params.items()]
+        lines += ["", "Switching functions:"] + ([f"  {s.name} = {s.expr}" for s in self.switching] or ["  none"])
+        lines += ["", f"Forcing period: {self.period if self.period is not None else 'none (autonomous)'}"]
+        return "\n".join(lines)
+
+    def latex(self) -> str:
+        eq = self.equations
+        rows = [rf"{sp.latex(s)}' &= {sp.latex(f)}" for s, f in zip(eq.states, eq.rhs)]
+        return r"$\displaystyle \begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}$"
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"model": self.name, "kind": "ode", "hash": self.model_hash, "time": self.spec.time,
+                "state": [{"name": s} for s in self.state_names],
+                "equations": {f"{s}'": str(f) for s, f in zip(self.equations.states, self.equations.rhs)},
+                "parameters": self.params,
+                "switching": [{"name": s.name, "expr": str(s.expr)} for s in self.switching],
+                "period": None if self.period is None else str(self.period)}
+
+    def __str__(self) -> str:
+        return self.text()
+
+    def _repr_latex_(self) -> str:
+        return self.latex()
+
+
+def derive_ode(spec: OdeSpec) -> OdeModel:
+    """Parse the equations of ``spec`` into first-order :class:`Equations`."""
+    symbols = {name: sp.Symbol(name, real=True) for name in (*spec.states, *(p for p, _ in spec.parameters), spec.time)}
+    states = tuple(symbols[s] for s in spec.states)
+    params = tuple(symbols[p] for p, _ in spec.parameters)
+    rhs = tuple(parse(text, symbols) for text in spec.equations)
+    switching = tuple(Switching(name, "", parse(text, symbols), f"switching surface {name}")
+                      for name, text in spec.switching)
+    period = parse(spec.period, symbols) if spec.period is not None else None
+    eq = Equations(name=spec.name, time=symbols[spec.time], states=states, rhs=rhs, params=params, laws=(),
+                   excitations=(), events=(), dimensional=False, state_text=tuple(spec.states))
+    return OdeModel(spec, eq, switching, period)
