@@ -58,6 +58,7 @@ static void excite(double t, const double *p, double *ex)
 
 
 
+
 void rhs_jac(double t, const double *y, const double *p, double *dy, double *J)
 {
     double ex[4];

@@ -1,0 +1,71 @@
+"""`gearsym generate --check` and the committed generated/ folder."""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from gearsym.codegen.render import check_generated, generate, templates_dir, write_bundle
+from tests.scenarios import model
+
+ROOT = Path(__file__).parents[2]
+
+
+def gearsym(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "gearsym.cli.main", *args], capture_output=True, text=True, cwd=cwd)
+
+
+def test_committed_code_is_fresh_for_a_model():
+    bundle = model("kahraman_sdof").bundle
+    assert check_generated([bundle], ROOT / "generated") == []
+
+
+def test_a_template_change_makes_the_check_fail(tmp_path):
+    changed = tmp_path / "templates"
+    shutil.copytree(templates_dir(), changed)
+    c_template = changed / "c" / "model.c.j2"
+    c_template.write_text(c_template.read_text().replace("static double gs_mod", "/* changed */\nstatic double gs_mod"))
+    bundle = generate(model("kahraman_sdof"), template_dir=changed)
+    stale = check_generated([bundle], ROOT / "generated")
+    assert stale == [str(ROOT / "generated" / "kahraman_sdof" / "model.c")]
+
+
+def test_cli_check_names_stale_files_and_exits_1(tmp_path):
+    out = tmp_path / "gen"
+    write_bundle(model("kahraman_sdof").bundle, out)
+    ok = gearsym("generate", "kahraman_sdof", "--out", str(out), "--check")
+    assert ok.returncode == 0, ok.stderr
+    (out / "kahraman_sdof" / "model.py").write_text("# edited by hand\n")
+    bad = gearsym("generate", "kahraman_sdof", "--out", str(out), "--check")
+    assert bad.returncode == 1
+    assert f"stale: {out / 'kahraman_sdof' / 'model.py'}" in bad.stdout
+
+
+def test_generated_files_carry_the_header():
+    m = model("two_stage")
+    files = m.bundle.files
+    for name in ("model.c", "model.py", "README.md"):
+        assert m.model_hash in files[name]
+        assert "gearsym 0.1.0" in files[name] and "sympy" in files[name]
+
+
+def test_large_jacobians_are_split_into_chunks():
+    """Chunked and unchunked generated code compute the same Jacobian."""
+    import numpy as np
+
+    from gearsym.compile.system import build_system
+
+    m = model("two_stage")
+    whole = m.bundle
+    chunked = generate(m, chunk_ops=50)
+    assert chunked.kernel.chunks and not whole.kernel.chunks
+    assert "jac_chunk_0" in chunked.c_source
+    a = build_system(whole, backend="c", params=m.params)
+    b = build_system(chunked, backend="c", params=m.params)
+    p = build_system(chunked, backend="python", params=m.params)
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        t, y = rng.uniform(0, 9), rng.normal(scale=3, size=a.n_state)
+        np.testing.assert_allclose(b.jacobian(t, y), a.jacobian(t, y), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(p.jacobian(t, y), a.jacobian(t, y), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(b.rhs(t, y), a.rhs(t, y), rtol=1e-12, atol=1e-12)

@@ -1,0 +1,92 @@
+"""Names and expressions that would inject code are refused before generation; ode models work."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import gearsym
+from gearsym.errors import ModelFileError, ParameterError
+
+ODE = Path(__file__).parents[1] / "data" / "ode"
+
+MATHIEU = """
+kind = "ode"
+name = "{name}"
+states = [{states}]
+period = "pi"
+[parameters]
+{params}
+[equations]
+{equations}
+"""
+
+
+def write(tmp_path, **fields):
+    base = {"name": "m", "states": '"y", "v"', "params": "a = 1.0\nq = 0.5",
+            "equations": 'y = "v"\nv = "-(a - 2*q*cos(2*t))*y"'}
+    path = tmp_path / "model.toml"
+    path.write_text(MATHIEU.format(**(base | fields)))
+    return path
+
+
+@pytest.mark.parametrize("fields, message", [
+    ({"name": "x; import os"}, r"name: 'x; import os' is not a valid name"),
+    ({"states": '"y", "v\\"); os.system(\\"echo"'}, r"states\[1\]: .* is not a valid name"),
+    ({"params": '"a; b" = 1.0\nq = 0.5'}, r"parameters\.a; b: .* is not a valid name"),
+    ({"equations": 'y = "v"\nv = "__import__(\'os\').system(\'echo hi\')"'}, r"equations\.v: unknown name '__import__'"),
+    ({"equations": 'y = "v"\nv = "y.__class__"'}, r"equations\.v: unknown name '__class__'|'\.' is not allowed"),
+    ({"equations": 'y = "v"\nv = "q; a"'}, r"equations\.v: ';' is not allowed"),
+    ({"equations": 'y = "v"\nv = "lambda: 0"'}, r"equations\.v: unknown name 'lambda'"),
+    ({"equations": 'y = "v"\nv = "[1][0]"'}, r"equations\.v: '\[' is not allowed"),
+    ({"params": "sin = 1.0\nq = 0.5"}, r"parameters\.sin: 'sin' is reserved"),
+])
+def test_injection_is_refused_before_generation(tmp_path, fields, message):
+    with pytest.raises(ModelFileError, match=message):
+        gearsym.derive(write(tmp_path, **fields))
+
+
+def test_every_problem_of_an_ode_file_at_once(tmp_path):
+    path = write(tmp_path, name="x y", equations='y = "v + nope"\nw = "1"')
+    with pytest.raises(ModelFileError) as info:
+        gearsym.derive(path)
+    text = str(info.value)
+    for part in ("name: 'x y' is not a valid name", "equations.w: is not a state",
+                 "equations.v: is missing", "equations.y: unknown name 'nope'"):
+        assert part in text
+
+
+def test_gear_model_with_injected_symbol_never_reaches_codegen():
+    bad = Path(__file__).parents[1] / "data" / "bad" / "injected_symbol.toml"
+    with pytest.raises(ModelFileError, match="is not a valid name"):
+        gearsym.derive(bad).bundle
+
+
+def test_mathieu_as_an_ode_model():
+    m = gearsym.derive(ODE / "mathieu.toml")
+    system = m.compile(backend="c", params={"a": 2.0, "q": 0.25})
+    assert system.forcing_period == pytest.approx(np.pi)
+    y = np.array([0.7, -0.2])
+    for t in (0.0, 0.4, 2.0):
+        expected = [y[1], -(2.0 - 0.5 * np.cos(2 * t)) * y[0]]
+        np.testing.assert_allclose(system.rhs(t, y), expected, rtol=1e-14)
+        np.testing.assert_allclose(system.jacobian(t, y), [[0, 1], [-(2.0 - 0.5 * np.cos(2 * t)), 0]], rtol=1e-14)
+
+
+def test_lorenz_is_autonomous_and_deadzone_switches():
+    lorenz = gearsym.derive(ODE / "lorenz.toml").compile(backend="python")
+    assert lorenz.forcing_period is None
+    dz = gearsym.derive(ODE / "deadzone_oscillator.toml").compile(backend="c")
+    assert dz.switching_names == ("h_drive", "h_back")
+    np.testing.assert_allclose(dz.switching(0.0, [0.5, 0.0]), [-0.5, 1.5])
+    # inside the dead zone the restoring force vanishes; outside it is x - b
+    assert dz.jacobian(0.0, [0.5, 0.0])[1, 0] == 0.0
+    assert dz.jacobian(0.0, [1.5, 0.0])[1, 0] == -1.0
+
+
+def test_unknown_parameter_is_refused():
+    system = gearsym.derive(ODE / "duffing.toml").compile(backend="python")
+    with pytest.raises(ParameterError, match="'gamma' is not a parameter of this model"):
+        system.with_params(gamma=1.0)
+    moved = system.with_params(omega=2.0)
+    assert moved.forcing_period == pytest.approx(np.pi) and system.params["omega"] == 1.4
