@@ -16,7 +16,11 @@ from gearsym.derive.mesh_coordinate import apply_mesh_coordinate
 from gearsym.derive.nondim import nondimensionalise
 from gearsym.derive.pipeline import DerivedModel, derive, load_model
 from gearsym.derive.reduce import reduce_rigid_body
+from gearsym.codegen.render import CodeBundle, generate
+from gearsym.compile.system import System
+from gearsym.derive.ode import OdeModel
 from gearsym.errors import (
+    CompileError,
     DerivationError,
     GearsymError,
     ModelFileError,
@@ -27,20 +31,25 @@ from gearsym.errors import (
 from gearsym.models import Options, Train, builtin_models, load_train
 
 __all__ = [
+    "CodeBundle",
+    "CompileError",
     "DerivationError",
     "DerivedModel",
     "GearsymError",
     "ModelFileError",
+    "OdeModel",
     "OptionError",
     "Options",
     "ParameterError",
     "Train",
+    "System",
     "UnknownModelError",
     "__version__",
     "apply_mesh_coordinate",
     "builtin_models",
     "derive",
     "first_order",
+    "generate",
     "lagrange",
     "load_model",
     "load_train",
