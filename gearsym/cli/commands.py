@@ -124,4 +124,61 @@ def run_generate(args) -> int:
     return 0
 
 
-REGISTRY = (add_models, add_derive, add_generate, add_demo, add_doc)
+def parse_set_args(items: list[str]) -> dict[str, float]:
+    """``--set key=value`` pairs as numbers, gathering every malformed one."""
+    from gearsym.errors import ParameterError
+
+    out, problems = {}, []
+    for item in items:
+        key, sep, value = item.partition("=")
+        try:
+            if not sep or not key.strip():
+                raise ValueError
+            out[key.strip()] = float(value)
+        except ValueError:
+            problems.append(f"--set '{item}' is not of the form name=number")
+    if problems:
+        raise ParameterError(problems)
+    return out
+
+
+def add_periodic(sub) -> None:
+    p = sub.add_parser("periodic", help="find one periodic solution by shooting, with its Floquet multipliers")
+    _model_arguments(p)
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="set a parameter (repeatable)")
+    p.add_argument("--multiple", type=int, default=1, help="period in forcing periods (2 for the 1/2 subharmonic)")
+    p.add_argument("--steps", type=int, default=1024, help="RK4 steps per forcing period (default 1024)")
+    p.add_argument("--events", choices=("locate", "paper"), default="locate",
+                   help="locate switching crossings exactly (default) or use the papers' step/10 refinement")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(run=run_periodic)
+
+
+def run_periodic(args) -> int:
+    import sys
+
+    from gearsym.derive.pipeline import derive
+    from gearsym.engine.integrate import Settings
+    from gearsym.engine.shooting import shoot
+
+    model = derive(args.model, options=parse_option_args(args.option) or None)
+    system = model.compile(backend="c").with_params(**parse_set_args(args.set))
+    orbit = shoot(system, multiple=args.multiple, settings=Settings(steps=args.steps, events=args.events))
+    data = orbit.as_dict() | {"model": model.name, "hash": model.model_hash}
+    if args.json:
+        print(json.dumps(data, indent=2))
+    else:
+        print(f"{model.name}: period {orbit.period:.10g} ({orbit.multiple} forcing period(s)), "
+              f"{'converged' if orbit.converged else 'NOT converged'} in {orbit.iterations} Newton iterations "
+              f"({orbit.reason}), |G| = {orbit.residual:.3g}")
+        print("state at phase 0: " + ", ".join(f"{n} = {v:.12g}" for n, v in zip(orbit.state_names, orbit.state)))
+        print(f"amplitude A = {orbit.amplitude:.12g}")
+        print("multipliers: " + ", ".join(f"{z.real:.8g}{z.imag:+.8g}j (|{abs(z):.6g}|)" for z in orbit.multipliers))
+        print("stable" if orbit.stable else f"unstable ({orbit.label})")
+    if not orbit.converged:
+        print(f"gearsym: error: no periodic solution found: {orbit.reason}", file=sys.stderr)
+        return 3
+    return 0
+
+
+REGISTRY = (add_models, add_derive, add_generate, add_periodic, add_demo, add_doc)

@@ -72,6 +72,9 @@ class Kernel:
     switching_names: tuple[str, ...]
     switching: tuple[tuple[str, sp.Expr], ...]
     switching_out: tuple[sp.Expr, ...]
+    switching_grad: tuple[tuple[str, sp.Expr], ...]
+    switching_dy: tuple[tuple[int, int, sp.Expr], ...]
+    switching_dt: tuple[sp.Expr, ...]
     period: sp.Expr | None
     events: tuple[tuple[sp.Expr, sp.Expr], ...]
     uses_time: bool = field(default=True)
@@ -164,7 +167,31 @@ def build_kernel(
         jac_only = [s for s in temps if s[0] not in needed]
         jac_out = tuple((r, c, e) for (r, c, _), e in zip(entries, jac_red))
 
-    sw_temps, sw_out = _cse([to_arrays(strip_laws(h)) for _, h in switching], "s")
+    hs = [to_arrays(strip_laws(h)) for _, h in switching]
+    sw_temps, sw_out = _cse(hs, "s")
+    # dh/dy and the total dh/dt: error excitations advance through their rates
+    rate_of = {}
+    for k, e in enumerate(timed):
+        follower = {"error": "error_rate", "error_rate": "error_accel"}.get(e.kind)
+        nxt = next((j for j, f in enumerate(timed) if f.kind == follower and f.mesh == e.mesh), None)
+        if nxt is not None:
+            rate_of[arr[e.symbol]] = arr[timed[nxt].symbol]
+    dy_entries, dt_entries = [], []
+    for i, h in enumerate(hs):
+        for j, yj in enumerate(ys):
+            d = sp.diff(h, yj)
+            if d != 0:
+                dy_entries.append((i, j, d))
+        dt = sp.diff(h, t)
+        for sym in h.free_symbols:
+            if sym.name.startswith("ex["):
+                if sym not in rate_of:
+                    raise ValueError(f"switching function {switching[i][0]} depends on an excitation without a rate")
+                dt += sp.diff(h, sym) * rate_of[sym]
+        dt_entries.append(dt)
+    grad_temps, grad_out = _cse([e for _, _, e in dy_entries] + dt_entries, "g")
+    switching_dy = tuple((i, j, e) for (i, j, _), e in zip(dy_entries, grad_out[: len(dy_entries)]))
+    switching_dt = tuple(grad_out[len(dy_entries):])
     events = []
     for ev in eq.events:
         rate = to_arrays(ev.rate)
@@ -190,6 +217,9 @@ def build_kernel(
         switching_names=tuple(n for n, _ in switching),
         switching=tuple(sw_temps),
         switching_out=tuple(sw_out),
+        switching_grad=tuple(grad_temps),
+        switching_dy=switching_dy,
+        switching_dt=switching_dt,
         period=None if period is None else to_arrays(period),
         events=tuple(events),
     )

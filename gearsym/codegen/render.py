@@ -21,16 +21,12 @@ from gearsym.codegen.printers import c_code, py_code
 
 
 def templates_dir() -> Path:
-    """The ``templates/`` folder: installed as package data, or beside the package in a checkout."""
-    try:
-        from importlib.resources import files
-
-        path = Path(str(files("gearsym.templates")))
-        if (path / "c").is_dir():
-            return path
-    except (ModuleNotFoundError, TypeError):
-        pass
-    return Path(__file__).resolve().parents[2] / "templates"
+    """The ``templates/`` folder: ``gearsym/templates`` when installed, the checkout's ``templates/`` otherwise."""
+    package = Path(__file__).resolve().parents[1]
+    installed = package / "templates"
+    if (installed / "c").is_dir():
+        return installed
+    return package.parent / "templates"
 
 
 @dataclass(frozen=True)
@@ -80,6 +76,9 @@ def _context(k: Kernel, printer) -> dict:
         ],
         "switching": stmts(k.switching),
         "switching_out": [printer(e) for e in k.switching_out],
+        "switching_grad": stmts(k.switching_grad),
+        "switching_dy": [(i, j, printer(e)) for i, j, e in k.switching_dy],
+        "switching_dt": [printer(e) for e in k.switching_dt],
         "period": printer(k.period) if k.period is not None else "0.0",
         "events": [(printer(r), printer(o)) for r, o in k.events],
     }

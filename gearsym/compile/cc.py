@@ -13,7 +13,7 @@ from pathlib import Path
 
 from gearsym.errors import CompileError
 
-FLAGS = ["-O2", "-std=c99", "-fPIC", "-shared"]
+FLAGS = ["-O2", "-std=c99", "-fPIC", "-shared", "-Werror=implicit-function-declaration"]
 
 
 @lru_cache(maxsize=None)
@@ -33,12 +33,15 @@ def find_compiler() -> tuple[str, str] | None:
     return None
 
 
-def compile_shared(source: str, target: Path, compiler: str, flags: list[str] = FLAGS) -> None:
-    """Compile C ``source`` into the shared library ``target`` (absolute paths only)."""
+def compile_shared(sources: dict[str, str], target: Path, compiler: str, flags: list[str] = FLAGS) -> None:
+    """Compile C ``sources`` (file name to text) into the shared library ``target`` (absolute paths only)."""
     with tempfile.TemporaryDirectory(prefix="gearsym-cc-") as tmp:
-        src = Path(tmp) / "model.c"
-        src.write_text(source, encoding="utf-8")
-        cmd = [compiler, *flags, "-o", str(Path(target).resolve()), str(src), "-lm"]
+        files = []
+        for name, text in sources.items():
+            src = Path(tmp) / name
+            src.write_text(text, encoding="utf-8")
+            files.append(str(src))
+        cmd = [compiler, *flags, "-o", str(Path(target).resolve()), *files, "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         detail = (proc.stderr or proc.stdout).strip().splitlines()[:5]

@@ -41,6 +41,9 @@ class CLibrary:
         lib.period.argtypes = [_DOUBLE_P]
         lib.period.restype = ctypes.c_double
         lib.time_events.argtypes = [_DOUBLE_P, _DOUBLE_P]
+        lib.gs_rk4.argtypes = [ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_int, _DOUBLE_P, _DOUBLE_P,
+                               _DOUBLE_P, ctypes.c_int, _DOUBLE_P, _DOUBLE_P]
+        lib.gs_rk4.restype = ctypes.c_int
         lib.gearsym_names.restype = ctypes.c_char_p
         lib.gearsym_model_hash.restype = ctypes.c_char_p
         self.lib = lib
@@ -91,8 +94,15 @@ class PyLibrary:
         self.module.time_events(p, out)
 
 
+def integrator_source() -> str:
+    """The shipped C integrators (``templates/c/integrate.c``), compiled beside every model."""
+    from gearsym.codegen.render import templates_dir
+
+    return (templates_dir() / "c" / "integrate.c").read_text(encoding="utf-8")
+
+
 def load_c(c_source: str) -> tuple[CLibrary, bool] | None:
-    """Compile (or take from the cache) and load a C kernel; ``None`` without a compiler.
+    """Compile (or take from the cache) and load a C kernel with the integrators; ``None`` without a compiler.
 
     Returns the library and whether the compiler ran.
     """
@@ -100,8 +110,9 @@ def load_c(c_source: str) -> tuple[CLibrary, bool] | None:
     if found is None:
         return None
     compiler, version = found
-    key = cache_key(c_source, compiler, version, FLAGS)
-    path, built = cached_library(key, lambda target: compile_shared(c_source, target, compiler))
+    sources = {"model.c": c_source, "integrate.c": integrator_source()}
+    key = cache_key("\0".join(sources.values()), compiler, version, FLAGS)
+    path, built = cached_library(key, lambda target: compile_shared(sources, target, compiler))
     return CLibrary(path), built
 
 

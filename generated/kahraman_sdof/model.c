@@ -9,7 +9,9 @@
  *   void rhs(double t, const double *y, const double *p, double *dy)
  *   void jac(double t, const double *y, const double *p, double *J)     row-major n_state x n_state
  *   void rhs_jac(double t, const double *y, const double *p, double *dy, double *J)
+ *   void rhs_jac_forced(t, y, p, const int *force, dy, J)   mesh regions forced (for saltation matrices)
  *   void switching(double t, const double *y, const double *p, double *h)
+ *   void switching_jac(double t, const double *y, const double *p, double *dhdy, double *dhdt)
  *   double period(const double *p)      forcing period, or 0 for an autonomous system
  *   void time_events(const double *p, double *out)   pairs (rate, offset): instants rate*t = offset + 2 pi k
  *
@@ -27,6 +29,7 @@ int gearsym_n_state(void) { return 2; }
 int gearsym_n_param(void) { return 12; }
 int gearsym_n_derived(void) { return 0; }
 int gearsym_n_switching(void) { return 2; }
+int gearsym_n_meshes(void) { return 1; }  /* switching functions 2j, 2j+1 bound mesh j */
 int gearsym_n_time_events(void) { return 0; }
 const char *gearsym_model_hash(void) { return "bb780f2566566f3d"; }
 const char *gearsym_names(void) { return "{\"state\": [\"u_m\", \"u_m_d\"], \"param\": [\"omega\", \"zeta\", \"ka1\", \"ka2\", \"ka3\", \"F1\", \"phi_e1\", \"F2\", \"phi_e2\", \"F3\", \"phi_e3\", \"Fm\"], \"derived\": [], \"switching\": [\"h_m_drive\", \"h_m_back\"]}"; }
@@ -59,7 +62,8 @@ static void excite(double t, const double *p, double *ex)
 
 
 
-void rhs_jac(double t, const double *y, const double *p, double *dy, double *J)
+/* F and/or J with mesh regions forced (force[j] = 0 drive, 1 separated, 2 back; -1 or NULL: from y) */
+void rhs_jac_forced(double t, const double *y, const double *p, const int *force, double *dy, double *J)
 {
     double ex[4];
     excite(t, p, ex);
@@ -68,10 +72,13 @@ void rhs_jac(double t, const double *y, const double *p, double *dy, double *J)
     const double d0 = y[0];
     const double b0 = 1;
     double F0, S0, G0;  /* mesh m */
-    if (d0 >= b0) { F0 = d0 - b0; S0 = 1.0; G0 = 1.0; }
-    else if (d0 <= -b0) { F0 = d0 + b0; S0 = 1.0; G0 = 1.0; }
+    int r0 = d0 >= b0 ? 0 : (d0 <= -b0 ? 2 : 1);
+    if (force && force[0] >= 0) r0 = force[0];
+    if (r0 == 0) { F0 = d0 - b0; S0 = 1.0; G0 = 1.0; }
+    else if (r0 == 2) { F0 = d0 + b0; S0 = 1.0; G0 = 1.0; }
     else { F0 = 0.0; S0 = 0.0; G0 = 1.0; }
     (void)S0; (void)G0;
+    (void)force;
     const double w0 = 2*G0*p[1];
     if (dy) {
         dy[0] = y[1];
@@ -85,6 +92,8 @@ void rhs_jac(double t, const double *y, const double *p, double *dy, double *J)
     }
 }
 
+void rhs_jac(double t, const double *y, const double *p, double *dy, double *J) { rhs_jac_forced(t, y, p, NULL, dy, J); }
+
 void rhs(double t, const double *y, const double *p, double *dy) { rhs_jac(t, y, p, dy, NULL); }
 
 void jac(double t, const double *y, const double *p, double *J) { rhs_jac(t, y, p, NULL, J); }
@@ -96,6 +105,19 @@ void switching(double t, const double *y, const double *p, double *h)
     (void)ex; (void)y;
     h[0] = y[0] - 1;  /* h_m_drive */
     h[1] = y[0] + 1;  /* h_m_back */
+}
+
+/* dh/dy (row-major, n_switching x n_state) and the total dh/dt */
+void switching_jac(double t, const double *y, const double *p, double *dhdy, double *dhdt)
+{
+    double ex[4];
+    excite(t, p, ex);
+    (void)ex; (void)y; (void)dhdt;
+    for (int i = 0; i < 4; ++i) dhdy[i] = 0.0;
+    dhdy[0] = 1;
+    dhdy[2] = 1;
+    dhdt[0] = 0;
+    dhdt[1] = 0;
 }
 
 double period(const double *p)

@@ -15,6 +15,7 @@ N_STATE = 2
 N_PARAM = 12
 N_DERIVED = 0
 N_SWITCHING = 2
+N_MESHES = 1
 N_TIME_EVENTS = 0
 MODEL_HASH = "bb780f2566566f3d"
 STATE_NAMES = ['u_m', 'u_m_d']
@@ -49,24 +50,27 @@ def excite(t, p):
     return [p[2]*math.cos(v0) + p[3]*math.cos(v1) + p[4]*math.cos(v2) + 1, v4 + v6 + v8, -p[0]*(p[5]*math.sin(v3) + 2*p[7]*math.sin(v5) + 3*p[9]*math.sin(v7)), -(p[0]*p[0])*(v4 + 4*v6 + 9*v8), ]
 
 
-def _laws(t, y, p, ex):
+def _laws(t, y, p, ex, force=None):
     d0 = y[0]
     b0 = 1
     out = []
     # mesh m
-    if d0 >= b0:
+    r = 0 if d0 >= b0 else (2 if d0 <= -b0 else 1)
+    if force is not None and force[0] >= 0:
+        r = force[0]
+    if r == 0:
         out.append((d0 - b0, 1.0, 1.0))
-    elif d0 <= -b0:
+    elif r == 2:
         out.append((d0 + b0, 1.0, 1.0))
     else:
         out.append((0.0, 0.0, 1.0))
     return out
 
 
-def rhs_jac(t, y, p, dy=None, J=None):
-    """Fill dy (length N_STATE) and/or J (row-major, N_STATE*N_STATE)."""
+def rhs_jac_forced(t, y, p, force, dy=None, J=None):
+    """Fill dy (length N_STATE) and/or J (row-major); force[j] = 0, 1, 2 fixes mesh j's region, -1 or None: from y."""
     ex = excite(t, p)
-    laws = _laws(t, y, p, ex)
+    laws = _laws(t, y, p, ex, force)
     F0, S0, G0 = laws[0]
     w0 = 2*G0*p[1]
     if dy is not None:
@@ -81,6 +85,10 @@ def rhs_jac(t, y, p, dy=None, J=None):
 
 
 
+def rhs_jac(t, y, p, dy=None, J=None):
+    rhs_jac_forced(t, y, p, None, dy, J)
+
+
 def rhs(t, y, p, dy):
     rhs_jac(t, y, p, dy, None)
 
@@ -93,6 +101,18 @@ def switching(t, y, p, h):
     ex = excite(t, p)
     h[0] = y[0] - 1  # h_m_drive
     h[1] = y[0] + 1  # h_m_back
+    return None
+
+
+def switching_jac(t, y, p, dhdy, dhdt):
+    """dh/dy (row-major) and the total dh/dt."""
+    ex = excite(t, p)
+    for i in range(4):
+        dhdy[i] = 0.0
+    dhdy[0] = 1
+    dhdy[2] = 1
+    dhdt[0] = 0
+    dhdt[1] = 0
     return None
 
 

@@ -9,7 +9,9 @@
  *   void rhs(double t, const double *y, const double *p, double *dy)
  *   void jac(double t, const double *y, const double *p, double *J)     row-major n_state x n_state
  *   void rhs_jac(double t, const double *y, const double *p, double *dy, double *J)
+ *   void rhs_jac_forced(t, y, p, const int *force, dy, J)   mesh regions forced (for saltation matrices)
  *   void switching(double t, const double *y, const double *p, double *h)
+ *   void switching_jac(double t, const double *y, const double *p, double *dhdy, double *dhdt)
  *   double period(const double *p)      forcing period, or 0 for an autonomous system
  *   void time_events(const double *p, double *out)   pairs (rate, offset): instants rate*t = offset + 2 pi k
  *
@@ -27,6 +29,7 @@ int gearsym_n_state(void) { return 2; }
 int gearsym_n_param(void) { return 43; }
 int gearsym_n_derived(void) { return 33; }
 int gearsym_n_switching(void) { return 2; }
+int gearsym_n_meshes(void) { return 1; }  /* switching functions 2j, 2j+1 bound mesh j */
 int gearsym_n_time_events(void) { return 2; }
 const char *gearsym_model_hash(void) { return "981e78afb746235b"; }
 const char *gearsym_names(void) { return "{\"state\": [\"u_m\", \"u_m_d\"], \"param\": [\"omega\", \"zeta\", \"ga1\", \"gb1\", \"ga2\", \"gb2\", \"ga3\", \"gb3\", \"ga4\", \"gb4\", \"ga5\", \"gb5\", \"ga6\", \"gb6\", \"ga7\", \"gb7\", \"ga8\", \"gb8\", \"eps\", \"rho_e\", \"e1\", \"phi_e1\", \"dm\", \"da1\", \"db1\", \"da2\", \"db2\", \"da3\", \"db3\", \"da4\", \"db4\", \"da5\", \"db5\", \"da6\", \"db6\", \"da7\", \"db7\", \"da8\", \"db8\", \"Fm\", \"rho_p\", \"Fp1\", \"phi_p1\"], \"derived\": [\"DA0_m\", \"DA1_m\", \"DB1_m\", \"DA2_m\", \"DB2_m\", \"DA3_m\", \"DB3_m\", \"DA4_m\", \"DB4_m\", \"DA5_m\", \"DB5_m\", \"DA6_m\", \"DB6_m\", \"DA7_m\", \"DB7_m\", \"DA8_m\", \"DB8_m\", \"DA9_m\", \"DB9_m\", \"DA10_m\", \"DB10_m\", \"DA11_m\", \"DB11_m\", \"DA12_m\", \"DB12_m\", \"DA13_m\", \"DB13_m\", \"DA14_m\", \"DB14_m\", \"DA15_m\", \"DB15_m\", \"DA16_m\", \"DB16_m\"], \"switching\": [\"h_m_drive\", \"h_m_back\"]}"; }
@@ -2632,7 +2635,8 @@ static void excite(double t, const double *p, double *ex)
 
 
 
-void rhs_jac(double t, const double *y, const double *p, double *dy, double *J)
+/* F and/or J with mesh regions forced (force[j] = 0 drive, 1 separated, 2 back; -1 or NULL: from y) */
+void rhs_jac_forced(double t, const double *y, const double *p, const int *force, double *dy, double *J)
 {
     double ex[5];
     excite(t, p, ex);
@@ -2641,10 +2645,13 @@ void rhs_jac(double t, const double *y, const double *p, double *dy, double *J)
     const double d0 = y[0];
     const double b0 = 1;
     double F0, S0, G0;  /* mesh m */
-    if (d0 >= b0) { F0 = d0 - b0; S0 = 1.0; G0 = 1.0; }
-    else if (d0 <= -b0) { F0 = d0 + b0; S0 = 1.0; G0 = 1.0; }
+    int r0 = d0 >= b0 ? 0 : (d0 <= -b0 ? 2 : 1);
+    if (force && force[0] >= 0) r0 = force[0];
+    if (r0 == 0) { F0 = d0 - b0; S0 = 1.0; G0 = 1.0; }
+    else if (r0 == 2) { F0 = d0 + b0; S0 = 1.0; G0 = 1.0; }
     else { F0 = 0.0; S0 = 0.0; G0 = 1.0; }
     (void)S0; (void)G0;
+    (void)force;
     const double w0 = 2*G0*p[1];
     if (dy) {
         dy[0] = y[1];
@@ -2658,6 +2665,8 @@ void rhs_jac(double t, const double *y, const double *p, double *dy, double *J)
     }
 }
 
+void rhs_jac(double t, const double *y, const double *p, double *dy, double *J) { rhs_jac_forced(t, y, p, NULL, dy, J); }
+
 void rhs(double t, const double *y, const double *p, double *dy) { rhs_jac(t, y, p, dy, NULL); }
 
 void jac(double t, const double *y, const double *p, double *J) { rhs_jac(t, y, p, NULL, J); }
@@ -2669,6 +2678,19 @@ void switching(double t, const double *y, const double *p, double *h)
     (void)ex; (void)y;
     h[0] = y[0] - 1;  /* h_m_drive */
     h[1] = y[0] + 1;  /* h_m_back */
+}
+
+/* dh/dy (row-major, n_switching x n_state) and the total dh/dt */
+void switching_jac(double t, const double *y, const double *p, double *dhdy, double *dhdt)
+{
+    double ex[5];
+    excite(t, p, ex);
+    (void)ex; (void)y; (void)dhdt;
+    for (int i = 0; i < 4; ++i) dhdy[i] = 0.0;
+    dhdy[0] = 1;
+    dhdy[2] = 1;
+    dhdt[0] = 0;
+    dhdt[1] = 0;
 }
 
 double period(const double *p)

@@ -15,6 +15,7 @@ N_STATE = 4
 N_PARAM = 11
 N_DERIVED = 0
 N_SWITCHING = 2
+N_MESHES = 1
 N_TIME_EVENTS = 0
 MODEL_HASH = "ad5e773cb9c21289"
 STATE_NAMES = ['x_m', 'x_m_d', 'Theta_s2', 'Theta_s2_d']
@@ -43,24 +44,27 @@ def excite(t, p):
     return [p[4]*math.sin(v0) + 1, v2, -p[0]*p[5]*math.sin(v1), -(p[0]*p[0])*v2, ]
 
 
-def _laws(t, y, p, ex):
+def _laws(t, y, p, ex, force=None):
     d0 = -ex[1] + y[0]
     b0 = p[3]
     out = []
     # mesh m
-    if d0 >= 0.0:
+    r = 0 if d0 >= 0.0 else (2 if d0 <= -2.0 * b0 else 1)
+    if force is not None and force[0] >= 0:
+        r = force[0]
+    if r == 0:
         out.append((d0, 1.0, 1.0))
-    elif d0 <= -2.0 * b0:
+    elif r == 2:
         out.append((d0 + 2.0 * b0, 1.0, 1.0))
     else:
         out.append((0.0, 0.0, 1.0))
     return out
 
 
-def rhs_jac(t, y, p, dy=None, J=None):
-    """Fill dy (length N_STATE) and/or J (row-major, N_STATE*N_STATE)."""
+def rhs_jac_forced(t, y, p, force, dy=None, J=None):
+    """Fill dy (length N_STATE) and/or J (row-major); force[j] = 0, 1, 2 fixes mesh j's region, -1 or None: from y."""
     ex = excite(t, p)
-    laws = _laws(t, y, p, ex)
+    laws = _laws(t, y, p, ex, force)
     F0, S0, G0 = laws[0]
     w0 = (1/2)*ex[0]
     w1 = F0*w0
@@ -103,6 +107,10 @@ def rhs_jac(t, y, p, dy=None, J=None):
 
 
 
+def rhs_jac(t, y, p, dy=None, J=None):
+    rhs_jac_forced(t, y, p, None, dy, J)
+
+
 def rhs(t, y, p, dy):
     rhs_jac(t, y, p, dy, None)
 
@@ -115,6 +123,19 @@ def switching(t, y, p, h):
     ex = excite(t, p)
     h[0] = -ex[1] + y[0]  # h_m_drive
     h[1] = -ex[1] + 2*p[3] + y[0]  # h_m_back
+    return None
+
+
+def switching_jac(t, y, p, dhdy, dhdt):
+    """dh/dy (row-major) and the total dh/dt."""
+    ex = excite(t, p)
+    for i in range(8):
+        dhdy[i] = 0.0
+    g0 = -ex[2]
+    dhdy[0] = 1
+    dhdy[4] = 1
+    dhdt[0] = g0
+    dhdt[1] = g0
     return None
 
 

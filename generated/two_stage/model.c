@@ -9,7 +9,9 @@
  *   void rhs(double t, const double *y, const double *p, double *dy)
  *   void jac(double t, const double *y, const double *p, double *J)     row-major n_state x n_state
  *   void rhs_jac(double t, const double *y, const double *p, double *dy, double *J)
+ *   void rhs_jac_forced(t, y, p, const int *force, dy, J)   mesh regions forced (for saltation matrices)
  *   void switching(double t, const double *y, const double *p, double *h)
+ *   void switching_jac(double t, const double *y, const double *p, double *dhdy, double *dhdt)
  *   double period(const double *p)      forcing period, or 0 for an autonomous system
  *   void time_events(const double *p, double *out)   pairs (rate, offset): instants rate*t = offset + 2 pi k
  *
@@ -27,6 +29,7 @@ int gearsym_n_state(void) { return 10; }
 int gearsym_n_param(void) { return 25; }
 int gearsym_n_derived(void) { return 0; }
 int gearsym_n_switching(void) { return 4; }
+int gearsym_n_meshes(void) { return 2; }  /* switching functions 2j, 2j+1 bound mesh j */
 int gearsym_n_time_events(void) { return 0; }
 const char *gearsym_model_hash(void) { return "34b588791500a7f3"; }
 const char *gearsym_names(void) { return "{\"state\": [\"x_m1\", \"x_m1_d\", \"x_m2\", \"x_m2_d\", \"Theta_s1\", \"Theta_s1_d\", \"Theta_s2\", \"Theta_s2_d\", \"Theta_s3\", \"Theta_s3_d\"], \"param\": [\"omega\", \"mu\", \"i\", \"zeta\", \"eta\", \"ka1\", \"e1\", \"phi_e1\", \"rho_m2\", \"lambda_m2\", \"me_m2\", \"mu_m2\", \"kr_m2\", \"zeta_m2\", \"eta_m2\", \"ka1_m2\", \"ks1\", \"zeta_s1\", \"ks2\", \"zeta_s2\", \"ks3\", \"zeta_s3\", \"I_M\", \"I_L\", \"Fm\"], \"derived\": [], \"switching\": [\"h_m1_drive\", \"h_m1_back\", \"h_m2_drive\", \"h_m2_back\"]}"; }
@@ -54,7 +57,8 @@ static void excite(double t, const double *p, double *ex)
 
 
 
-void rhs_jac(double t, const double *y, const double *p, double *dy, double *J)
+/* F and/or J with mesh regions forced (force[j] = 0 drive, 1 separated, 2 back; -1 or NULL: from y) */
+void rhs_jac_forced(double t, const double *y, const double *p, const int *force, double *dy, double *J)
 {
     double ex[5];
     excite(t, p, ex);
@@ -65,15 +69,20 @@ void rhs_jac(double t, const double *y, const double *p, double *dy, double *J)
     const double d1 = y[2];
     const double b1 = p[14];
     double F0, S0, G0;  /* mesh m1 */
-    if (d0 >= b0) { F0 = d0 - b0; S0 = 1.0; G0 = 1.0; }
-    else if (d0 <= -b0) { F0 = d0 + b0; S0 = 1.0; G0 = 1.0; }
+    int r0 = d0 >= b0 ? 0 : (d0 <= -b0 ? 2 : 1);
+    if (force && force[0] >= 0) r0 = force[0];
+    if (r0 == 0) { F0 = d0 - b0; S0 = 1.0; G0 = 1.0; }
+    else if (r0 == 2) { F0 = d0 + b0; S0 = 1.0; G0 = 1.0; }
     else { F0 = 0.0; S0 = 0.0; G0 = 1.0; }
     (void)S0; (void)G0;
     double F1, S1, G1;  /* mesh m2 */
-    if (d1 >= b1) { F1 = d1 - b1; S1 = 1.0; G1 = 1.0; }
-    else if (d1 <= -b1) { F1 = d1 + b1; S1 = 1.0; G1 = 1.0; }
+    int r1 = d1 >= b1 ? 0 : (d1 <= -b1 ? 2 : 1);
+    if (force && force[1] >= 0) r1 = force[1];
+    if (r1 == 0) { F1 = d1 - b1; S1 = 1.0; G1 = 1.0; }
+    else if (r1 == 2) { F1 = d1 + b1; S1 = 1.0; G1 = 1.0; }
     else { F1 = 0.0; S1 = 0.0; G1 = 1.0; }
     (void)S1; (void)G1;
+    (void)force;
     const double w0 = p[16]*p[1];
     const double w1 = w0*y[4];
     const double w2 = 2*sqrt(p[16])*p[17]*sqrt(p[1]);
@@ -175,6 +184,8 @@ void rhs_jac(double t, const double *y, const double *p, double *dy, double *J)
     }
 }
 
+void rhs_jac(double t, const double *y, const double *p, double *dy, double *J) { rhs_jac_forced(t, y, p, NULL, dy, J); }
+
 void rhs(double t, const double *y, const double *p, double *dy) { rhs_jac(t, y, p, dy, NULL); }
 
 void jac(double t, const double *y, const double *p, double *J) { rhs_jac(t, y, p, NULL, J); }
@@ -188,6 +199,24 @@ void switching(double t, const double *y, const double *p, double *h)
     h[1] = -ex[1] + p[4] + y[0];  /* h_m1_back */
     h[2] = -p[14] + y[2];  /* h_m2_drive */
     h[3] = p[14] + y[2];  /* h_m2_back */
+}
+
+/* dh/dy (row-major, n_switching x n_state) and the total dh/dt */
+void switching_jac(double t, const double *y, const double *p, double *dhdy, double *dhdt)
+{
+    double ex[5];
+    excite(t, p, ex);
+    (void)ex; (void)y; (void)dhdt;
+    for (int i = 0; i < 40; ++i) dhdy[i] = 0.0;
+    const double g0 = -ex[2];
+    dhdy[0] = 1;
+    dhdy[10] = 1;
+    dhdy[22] = 1;
+    dhdy[32] = 1;
+    dhdt[0] = g0;
+    dhdt[1] = g0;
+    dhdt[2] = 0;
+    dhdt[3] = 0;
 }
 
 double period(const double *p)

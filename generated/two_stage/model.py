@@ -15,6 +15,7 @@ N_STATE = 10
 N_PARAM = 25
 N_DERIVED = 0
 N_SWITCHING = 4
+N_MESHES = 2
 N_TIME_EVENTS = 0
 MODEL_HASH = "34b588791500a7f3"
 STATE_NAMES = ['x_m1', 'x_m1_d', 'x_m2', 'x_m2_d', 'Theta_s1', 'Theta_s1_d', 'Theta_s2', 'Theta_s2_d', 'Theta_s3', 'Theta_s3_d']
@@ -43,33 +44,39 @@ def excite(t, p):
     return [p[5]*math.cos(v0) + 1, v2, -p[0]*p[6]*math.sin(v1), -(p[0]*p[0])*v2, p[15]*math.cos(p[8]*v0) + 1, ]
 
 
-def _laws(t, y, p, ex):
+def _laws(t, y, p, ex, force=None):
     d0 = -ex[1] + y[0]
     b0 = p[4]
     d1 = y[2]
     b1 = p[14]
     out = []
     # mesh m1
-    if d0 >= b0:
+    r = 0 if d0 >= b0 else (2 if d0 <= -b0 else 1)
+    if force is not None and force[0] >= 0:
+        r = force[0]
+    if r == 0:
         out.append((d0 - b0, 1.0, 1.0))
-    elif d0 <= -b0:
+    elif r == 2:
         out.append((d0 + b0, 1.0, 1.0))
     else:
         out.append((0.0, 0.0, 1.0))
     # mesh m2
-    if d1 >= b1:
+    r = 0 if d1 >= b1 else (2 if d1 <= -b1 else 1)
+    if force is not None and force[1] >= 0:
+        r = force[1]
+    if r == 0:
         out.append((d1 - b1, 1.0, 1.0))
-    elif d1 <= -b1:
+    elif r == 2:
         out.append((d1 + b1, 1.0, 1.0))
     else:
         out.append((0.0, 0.0, 1.0))
     return out
 
 
-def rhs_jac(t, y, p, dy=None, J=None):
-    """Fill dy (length N_STATE) and/or J (row-major, N_STATE*N_STATE)."""
+def rhs_jac_forced(t, y, p, force, dy=None, J=None):
+    """Fill dy (length N_STATE) and/or J (row-major); force[j] = 0, 1, 2 fixes mesh j's region, -1 or None: from y."""
     ex = excite(t, p)
-    laws = _laws(t, y, p, ex)
+    laws = _laws(t, y, p, ex, force)
     F0, S0, G0 = laws[0]
     F1, S1, G1 = laws[1]
     w0 = p[16]*p[1]
@@ -173,6 +180,10 @@ def rhs_jac(t, y, p, dy=None, J=None):
 
 
 
+def rhs_jac(t, y, p, dy=None, J=None):
+    rhs_jac_forced(t, y, p, None, dy, J)
+
+
 def rhs(t, y, p, dy):
     rhs_jac(t, y, p, dy, None)
 
@@ -187,6 +198,23 @@ def switching(t, y, p, h):
     h[1] = -ex[1] + p[4] + y[0]  # h_m1_back
     h[2] = -p[14] + y[2]  # h_m2_drive
     h[3] = p[14] + y[2]  # h_m2_back
+    return None
+
+
+def switching_jac(t, y, p, dhdy, dhdt):
+    """dh/dy (row-major) and the total dh/dt."""
+    ex = excite(t, p)
+    for i in range(40):
+        dhdy[i] = 0.0
+    g0 = -ex[2]
+    dhdy[0] = 1
+    dhdy[10] = 1
+    dhdy[22] = 1
+    dhdy[32] = 1
+    dhdt[0] = g0
+    dhdt[1] = g0
+    dhdt[2] = 0
+    dhdt[3] = 0
     return None
 
 

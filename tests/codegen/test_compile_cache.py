@@ -25,9 +25,9 @@ def compiler_runs(monkeypatch):
     runs = []
     real = cc.compile_shared
 
-    def counting(source, target, compiler, flags=cc.FLAGS):
+    def counting(sources, target, compiler, flags=cc.FLAGS):
         runs.append(target)
-        real(source, target, compiler, flags)
+        real(sources, target, compiler, flags)
 
     monkeypatch.setattr(system_mod, "compile_shared", counting)
     return runs

@@ -90,3 +90,23 @@ def test_unknown_parameter_is_refused():
         system.with_params(gamma=1.0)
     moved = system.with_params(omega=2.0)
     assert moved.forcing_period == pytest.approx(np.pi) and system.params["omega"] == 1.4
+
+
+def test_dimensional_compile_matches_the_derived_physical_equations():
+    from tests.scenarios import model, numeric_rhs
+
+    phys = model("one_shaft", dimensional=True)
+    c = model("one_shaft").compile(backend="c", dimensional=True)
+    assert "k_av" in c.param_names and c.backend == "c"
+    F = numeric_rhs(phys)
+    rng = np.random.default_rng(8)
+    for _ in range(10):
+        t, y = rng.uniform(0, 1e-3), rng.normal(scale=1e-4, size=4) * [1, 3e4, 1, 3e4]
+        np.testing.assert_allclose(c.rhs(t, y), F(t, y, phys.params), rtol=1e-11, atol=1e-9)
+
+
+def test_compile_checks_parameter_domains():
+    from tests.scenarios import model
+
+    with pytest.raises(ParameterError, match="mu = 1.0 must lie strictly between 0 and 1"):
+        model("both_shafts").compile(backend="python", params={"mu": 1.0})

@@ -1,0 +1,1 @@
+"""The generic periodic-orbit engine. It sees only compiled systems; it never imports sympy."""

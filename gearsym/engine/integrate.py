@@ -1,0 +1,89 @@
+"""Whole-span integration of a compiled system, with event location and variational equations.
+
+The step loop runs in C (``templates/c/integrate.c``): fixed-step RK4 that
+steps exactly to every switching crossing and known time discontinuity and
+applies the saltation matrix to the monodromy there. :class:`Settings` holds
+the run settings of one analysis.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from dataclasses import dataclass
+
+import numpy as np
+
+from gearsym.compile.system import System
+from gearsym.errors import GearsymError
+
+_P = ctypes.POINTER(ctypes.c_double)
+
+
+class IntegrationError(GearsymError):
+    """An integration that left the finite numbers (a divergent run) or could not run."""
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Run settings of an integration.
+
+    Attributes
+    ----------
+    steps : int
+        RK4 steps per forcing period (default 1024, the papers' value).
+    events : {"locate", "paper"}
+        ``locate``: find every switching crossing to 1e-12 in time and step to
+        it exactly. ``paper``: redo a step that crosses a surface as ten steps
+        of a tenth (the papers' method), with no location and no saltation.
+    saltation : bool
+        Apply the saltation matrix at state-dependent switches (default on).
+    """
+
+    steps: int = 1024
+    events: str = "locate"
+    saltation: bool = True
+
+
+@dataclass(frozen=True)
+class Flow:
+    """Result of integrating from ``t0`` to ``t1``."""
+
+    y: np.ndarray
+    monodromy: np.ndarray | None
+    samples: np.ndarray | None
+    events: int
+    evaluations: int
+
+
+def flow(system: System, y0, t0: float, t1: float, *, steps: int, settings: Settings = Settings(),
+         variational: bool = False, record: bool = False) -> Flow:
+    """Integrate ``system`` from ``(t0, y0)`` to ``t1`` in ``steps`` RK4 steps.
+
+    ``variational`` also integrates ``Phi' = J Phi`` from ``Phi(t0) = I``;
+    ``record`` keeps the state at the ``steps + 1`` grid points.
+
+    Examples
+    --------
+    >>> import gearsym
+    >>> s = gearsym.derive("tests/data/ode/linear_oscillator.toml").compile(backend="c")
+    >>> out = flow(s, [0.0, 0.0], 0.0, s.forcing_period, steps=512, variational=True)
+    >>> out.monodromy.shape
+    (2, 2)
+    """
+    if system.backend != "c":
+        raise IntegrationError("the integrators need the C backend (no C compiler was found)")
+    lib = system.library.lib
+    n = system.n_state
+    y = np.array(y0, dtype=float).copy()
+    phi = np.eye(n) if variational else None
+    rec = np.empty((steps + 1, n)) if record else None
+    info = np.zeros(3)
+    mode = {"locate": 0, "paper": 1}[settings.events]
+    status = lib.gs_rk4(float(t0), float(t1), int(steps), mode, y.ctypes.data_as(_P), system.p.ctypes.data_as(_P),
+                        phi.ctypes.data_as(_P) if phi is not None else None, int(settings.saltation),
+                        rec.ctypes.data_as(_P) if rec is not None else None, info.ctypes.data_as(_P))
+    if status == 1:
+        raise IntegrationError(f"the integration diverged before t = {t1:g} (the state left the finite numbers)")
+    if status != 0:
+        raise IntegrationError(f"the integrator refused the system (status {status}: too many states or surfaces)")
+    return Flow(y, phi, rec, int(info[1]), int(info[2]))
