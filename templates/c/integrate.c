@@ -81,10 +81,15 @@ static void gs_step(gs_ctx *c, double t, double h, const double *y, const double
     int n = c->n, nn = Phi ? n * n : 0;
     double k[4][GS_MAXN], K[4][GS_MAXN * GS_MAXN], ys[GS_MAXN], Ps[GS_MAXN * GS_MAXN];
     const double a[4] = {0.0, 0.5, 0.5, 1.0};
+    /* Steps start and end on the time discontinuities: the first and last stages take
+     * the one-sided limits inside the step, not the value on the far side of a jump. */
+    double nudge = 1e-13 * (1.0 + fabs(t));
+    if (nudge > 0.25 * fabs(h)) nudge = 0.0;
+    const double ts[4] = {t + nudge, t + 0.5 * h, t + 0.5 * h, t + h - nudge};
     for (int s = 0; s < 4; ++s) {
         for (int i = 0; i < n; ++i) ys[i] = y[i] + (s ? a[s] * h * k[s - 1][i] : 0.0);
         for (int i = 0; i < nn; ++i) Ps[i] = Phi[i] + (s ? a[s] * h * K[s - 1][i] : 0.0);
-        gs_field(c, t + a[s] * h, ys, Phi ? Ps : NULL, k[s], K[s]);
+        gs_field(c, ts[s], ys, Phi ? Ps : NULL, k[s], K[s]);
     }
     for (int i = 0; i < n; ++i) yo[i] = y[i] + h / 6.0 * (k[0][i] + 2 * k[1][i] + 2 * k[2][i] + k[3][i]);
     for (int i = 0; i < nn; ++i) Phio[i] = Phi[i] + h / 6.0 * (K[0][i] + 2 * K[1][i] + 2 * K[2][i] + K[3][i]);
