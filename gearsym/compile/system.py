@@ -44,6 +44,9 @@ class CLibrary:
         lib.gs_rk4.argtypes = [ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_int, _DOUBLE_P, _DOUBLE_P,
                                _DOUBLE_P, ctypes.c_int, _DOUBLE_P, _DOUBLE_P]
         lib.gs_rk4.restype = ctypes.c_int
+        lib.gs_dp45.argtypes = [ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_double, _DOUBLE_P,
+                                _DOUBLE_P, _DOUBLE_P, ctypes.c_int, _DOUBLE_P]
+        lib.gs_dp45.restype = ctypes.c_int
         lib.gearsym_names.restype = ctypes.c_char_p
         lib.gearsym_model_hash.restype = ctypes.c_char_p
         self.lib = lib

@@ -37,11 +37,17 @@ class Settings:
         of a tenth (the papers' method), with no location and no saltation.
     saltation : bool
         Apply the saltation matrix at state-dependent switches (default on).
+    method : {"rk4", "dp45"}
+        Fixed-step RK4, or adaptive Dormand-Prince 5(4) with ``rtol``/``atol``
+        and the same event location (``steps`` then only sets the sampling).
     """
 
     steps: int = 1024
     events: str = "locate"
     saltation: bool = True
+    method: str = "rk4"
+    rtol: float = 1e-10
+    atol: float = 1e-12
 
 
 @dataclass(frozen=True)
@@ -76,14 +82,27 @@ def flow(system: System, y0, t0: float, t1: float, *, steps: int, settings: Sett
     n = system.n_state
     y = np.array(y0, dtype=float).copy()
     phi = np.eye(n) if variational else None
+    if settings.method == "dp45" and not record:
+        info = np.zeros(4)
+        status = lib.gs_dp45(float(t0), float(t1), settings.rtol, settings.atol, y.ctypes.data_as(_P),
+                             system.p.ctypes.data_as(_P), phi.ctypes.data_as(_P) if phi is not None else None,
+                             int(settings.saltation), info.ctypes.data_as(_P))
+        _check(status, t1)
+        return Flow(y, phi, None, int(info[1]), int(info[2]))
     rec = np.empty((steps + 1, n)) if record else None
     info = np.zeros(3)
     mode = {"locate": 0, "paper": 1}[settings.events]
     status = lib.gs_rk4(float(t0), float(t1), int(steps), mode, y.ctypes.data_as(_P), system.p.ctypes.data_as(_P),
                         phi.ctypes.data_as(_P) if phi is not None else None, int(settings.saltation),
                         rec.ctypes.data_as(_P) if rec is not None else None, info.ctypes.data_as(_P))
+    _check(status, t1)
+    return Flow(y, phi, rec, int(info[1]), int(info[2]))
+
+
+def _check(status: int, t1: float) -> None:
     if status == 1:
         raise IntegrationError(f"the integration diverged before t = {t1:g} (the state left the finite numbers)")
+    if status == 3:
+        raise IntegrationError(f"the adaptive step size underflowed before t = {t1:g}")
     if status != 0:
         raise IntegrationError(f"the integrator refused the system (status {status}: too many states or surfaces)")
-    return Flow(y, phi, rec, int(info[1]), int(info[2]))

@@ -95,8 +95,10 @@ static void gs_step(gs_ctx *c, double t, double h, const double *y, const double
     for (int i = 0; i < nn; ++i) Phio[i] = Phi[i] + h / 6.0 * (K[0][i] + 2 * K[1][i] + 2 * K[2][i] + K[3][i]);
 }
 
+typedef void (*gs_stepper)(gs_ctx *, double, double, const double *, const double *, double *, double *);
+
 /* the earliest surface crossed by the step (t, y) -> (t+h, yh): its index and fraction theta, or -1 */
-static int gs_locate(gs_ctx *c, double t, double h, const double *y, const double *yh, double *theta)
+static int gs_locate(gs_ctx *c, gs_stepper step, double t, double h, const double *y, const double *yh, double *theta)
 {
     double hv[GS_MAXS], yt[GS_MAXN];
     switching(t + h, yh, c->p, hv);
@@ -114,7 +116,7 @@ static int gs_locate(gs_ctx *c, double t, double h, const double *y, const doubl
         for (int it = 0; it < 200 && (b - a) * fabs(h) > 1e-12 * fmax(1.0, fabs(t)); ++it) {
             double m = (ga - gb) != 0.0 ? a + (b - a) * ga / (ga - gb) : 0.5 * (a + b);
             if (!(m > a && m < b)) m = 0.5 * (a + b);
-            gs_step(c, t, m * h, y, NULL, yt, NULL);
+            step(c, t, m * h, y, NULL, yt, NULL);
             double hm[GS_MAXS];
             switching(t + m * h, yt, c->p, hm);
             double gm = hm[i] * c->side[i];
@@ -172,6 +174,32 @@ static int gs_cmp(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
+/* known time discontinuities inside (t0, t1), sorted; the caller frees them */
+static double *gs_instants(const double *p, double t0, double t1, int *count)
+{
+    int ne = gearsym_n_time_events(), ni = 0, cap = 64;
+    double ev_data[2 * 16 + 2];
+    *count = 0;
+    if (ne <= 0 || ne > 16) return NULL;
+    time_events(p, ev_data);
+    double *instants = (double *)malloc(sizeof(double) * cap);
+    for (int e = 0; e < ne; ++e) {
+        double rate = ev_data[2 * e], off = ev_data[2 * e + 1];
+        if (!(rate > 0)) continue;
+        double kmin = ceil((rate * t0 - off) / (2 * M_PI));
+        for (double kk = kmin;; kk += 1.0) {
+            double ti = (off + 2 * M_PI * kk) / rate;
+            if (ti >= t1) break;
+            if (ti <= t0) continue;
+            if (ni == cap) { cap *= 2; instants = (double *)realloc(instants, sizeof(double) * cap); }
+            instants[ni++] = ti;
+        }
+    }
+    qsort(instants, ni, sizeof(double), gs_cmp);
+    *count = ni;
+    return instants;
+}
+
 int gs_rk4(double t0, double t1, int nsteps, int mode, double *y, const double *p,
            double *Phi, int saltation, double *rec, double *info)
 {
@@ -188,29 +216,8 @@ int gs_rk4(double t0, double t1, int nsteps, int mode, double *y, const double *
     for (int i = 0; i < c.ns; ++i) c.side[i] = hv[i] >= 0.0 ? 1 : -1;
     gs_force_from_sides(&c);
 
-    /* known time discontinuities inside (t0, t1) */
-    int ne = gearsym_n_time_events();
-    double ev_data[2 * 16 + 2];
-    double *instants = NULL;
     int ni = 0;
-    if (ne > 0 && ne <= 16) {
-        time_events(p, ev_data);
-        int cap = 64;
-        instants = (double *)malloc(sizeof(double) * cap);
-        for (int e = 0; e < ne; ++e) {
-            double rate = ev_data[2 * e], off = ev_data[2 * e + 1];
-            if (!(rate > 0)) continue;
-            double kmin = ceil((rate * t0 - off) / (2 * M_PI));
-            for (double kk = kmin;; kk += 1.0) {
-                double ti = (off + 2 * M_PI * kk) / rate;
-                if (ti >= t1) break;
-                if (ti <= t0) continue;
-                if (ni == cap) { cap *= 2; instants = (double *)realloc(instants, sizeof(double) * cap); }
-                instants[ni++] = ti;
-            }
-        }
-        qsort(instants, ni, sizeof(double), gs_cmp);
-    }
+    double *instants = gs_instants(p, t0, t1, &ni);
 
     double H = (t1 - t0) / nsteps, yn[GS_MAXN], Pn[GS_MAXN * GS_MAXN];
     double *Pcur = Phi;
@@ -226,7 +233,7 @@ int gs_rk4(double t0, double t1, int nsteps, int mode, double *y, const double *
             double h = tb - t;
             gs_step(&c, t, h, y, Pcur, yn, Pn);
             double theta;
-            int i = c.ns ? gs_locate(&c, t, h, y, yn, &theta) : -1;
+            int i = c.ns ? gs_locate(&c, gs_step, t, h, y, yn, &theta) : -1;
             if (i >= 0 && mode == 1) {   /* the papers' method: ten smaller steps, no location */
                 for (int s = 0; s < 10; ++s) {
                     gs_step(&c, t + s * h / 10, h / 10, y, Pcur, yn, Pn);
@@ -264,4 +271,128 @@ int gs_rk4(double t0, double t1, int nsteps, int mode, double *y, const double *
     info[1] = events;
     info[2] = (double)c.evals;
     return 0;
+}
+
+/* ---------------------------------------------------------------- Dormand-Prince 5(4) */
+
+static const double DP_C[7] = {0.0, 1.0 / 5, 3.0 / 10, 4.0 / 5, 8.0 / 9, 1.0, 1.0};
+static const double DP_A[7][6] = {
+    {0},
+    {1.0 / 5},
+    {3.0 / 40, 9.0 / 40},
+    {44.0 / 45, -56.0 / 15, 32.0 / 9},
+    {19372.0 / 6561, -25360.0 / 2187, 64448.0 / 6561, -212.0 / 729},
+    {9017.0 / 3168, -355.0 / 33, 46732.0 / 5247, 49.0 / 176, -5103.0 / 18656},
+    {35.0 / 384, 0.0, 500.0 / 1113, 125.0 / 192, -2187.0 / 6784, 11.0 / 84},
+};
+static const double DP_E[7] = {71.0 / 57600, 0.0, -71.0 / 16695, 71.0 / 1920, -17253.0 / 339200, 22.0 / 525, -1.0 / 40};
+
+/* one Dormand-Prince step; err (if not NULL) receives y5 - y4 */
+static void gs_dp(gs_ctx *c, double t, double h, const double *y, const double *Phi, double *yo, double *Phio, double *err)
+{
+    int n = c->n, nn = Phi ? n * n : 0;
+    double k[7][GS_MAXN], K[7][GS_MAXN * GS_MAXN], ys[GS_MAXN], Ps[GS_MAXN * GS_MAXN];
+    double nudge = 1e-13 * (1.0 + fabs(t));
+    if (nudge > 0.25 * fabs(h)) nudge = 0.0;
+    for (int s = 0; s < 7; ++s) {
+        for (int i = 0; i < n; ++i) {
+            double acc = 0.0;
+            for (int j = 0; j < s; ++j) acc += DP_A[s][j] * k[j][i];
+            ys[i] = y[i] + h * acc;
+        }
+        for (int i = 0; i < nn; ++i) {
+            double acc = 0.0;
+            for (int j = 0; j < s; ++j) acc += DP_A[s][j] * K[j][i];
+            Ps[i] = Phi[i] + h * acc;
+        }
+        double ts = t + DP_C[s] * h;
+        if (s == 0) ts += nudge;
+        if (s >= 5) ts -= nudge;
+        gs_field(c, ts, ys, Phi ? Ps : NULL, k[s], K[s]);
+    }
+    for (int i = 0; i < n; ++i) yo[i] = ys[i];   /* stage 7 state is the 5th-order solution (FSAL) */
+    for (int i = 0; i < nn; ++i) Phio[i] = Ps[i];
+    if (err)
+        for (int i = 0; i < n; ++i) {
+            double acc = 0.0;
+            for (int j = 0; j < 7; ++j) acc += DP_E[j] * k[j][i];
+            err[i] = h * acc;
+        }
+}
+
+static void gs_dp_plain(gs_ctx *c, double t, double h, const double *y, const double *Phi, double *yo, double *Phio)
+{
+    gs_dp(c, t, h, y, Phi, yo, Phio, NULL);
+}
+
+/*   int gs_dp45(double t0, double t1, double rtol, double atol, double *y, const double *p,
+ *               double *Phi, int saltation, double *info)
+ * Adaptive Dormand-Prince 5(4) with the same event location, time events and
+ * saltation as gs_rk4. info: [0] status (0 ok, 1 not finite, 3 step size
+ * underflow), [1] events, [2] evaluations, [3] accepted steps. */
+int gs_dp45(double t0, double t1, double rtol, double atol, double *y, const double *p,
+            double *Phi, int saltation, double *info)
+{
+    gs_ctx c;
+    c.n = gearsym_n_state();
+    c.ns = gearsym_n_switching();
+    c.nm = gearsym_n_meshes();
+    c.p = p;
+    c.evals = 0;
+    int n = c.n, nn = n * n, events = 0, accepted = 0, status = 0;
+    if (n > GS_MAXN || c.ns > GS_MAXS) { info[0] = 2; return 2; }
+    double hv[GS_MAXS], yn[GS_MAXN], Pn[GS_MAXN * GS_MAXN], err[GS_MAXN];
+    switching(t0, y, p, hv);
+    for (int i = 0; i < c.ns; ++i) c.side[i] = hv[i] >= 0.0 ? 1 : -1;
+    gs_force_from_sides(&c);
+    int ni = 0, next_instant = 0;
+    double *instants = gs_instants(p, t0, t1, &ni);
+    double t = t0, h = (t1 - t0) * 1e-3;
+    while (t < t1) {
+        while (next_instant < ni && instants[next_instant] <= t) next_instant++;
+        double limit = (next_instant < ni && instants[next_instant] < t1) ? instants[next_instant] : t1;
+        int to_limit = 0;
+        if (t + h >= limit) { h = limit - t; to_limit = 1; }
+        if (h < 1e-14 * (1.0 + fabs(t))) { status = 3; break; }
+        gs_dp(&c, t, h, y, Phi, yn, Pn, err);
+        double e2 = 0.0;
+        for (int i = 0; i < n; ++i) {
+            double sc = atol + rtol * fmax(fabs(y[i]), fabs(yn[i]));
+            e2 += (err[i] / sc) * (err[i] / sc);
+        }
+        double e = sqrt(e2 / n);
+        if (!(e <= 1.0)) {
+            h *= fmax(0.2, 0.9 * pow(e > 0 && isfinite(e) ? e : 1e10, -0.2));
+            continue;
+        }
+        double theta;
+        int i = c.ns ? gs_locate(&c, gs_dp_plain, t, h, y, yn, &theta) : -1;
+        if (i >= 0) {
+            double ts = t + theta * h;
+            gs_dp(&c, t, theta * h, y, Phi, yn, Pn, NULL);
+            memcpy(y, yn, sizeof(double) * n);
+            if (Phi) memcpy(Phi, Pn, sizeof(double) * nn);
+            if (Phi && saltation) gs_saltation(&c, i, ts, y, Phi);
+            c.side[i] = -c.side[i];
+            gs_force_from_sides(&c);
+            events++;
+            accepted++;
+            t = ts;
+            continue;
+        }
+        memcpy(y, yn, sizeof(double) * n);
+        if (Phi) memcpy(Phi, Pn, sizeof(double) * nn);
+        accepted++;
+        double hnext = h * fmin(5.0, fmax(0.2, 0.9 * pow(e > 1e-300 ? e : 1e-300, -0.2)));
+        t = to_limit ? limit : t + h;
+        h = hnext;
+        for (int k = 0; k < n; ++k)
+            if (!isfinite(y[k])) { status = 1; t = t1; }
+    }
+    free(instants);
+    info[0] = status;
+    info[1] = events;
+    info[2] = (double)c.evals;
+    info[3] = accepted;
+    return status;
 }
