@@ -181,4 +181,58 @@ def run_periodic(args) -> int:
     return 0
 
 
-REGISTRY = (add_models, add_derive, add_generate, add_periodic, add_demo, add_doc)
+def add_resonance(sub) -> None:
+    p = sub.add_parser("resonance", help="resonance curve by continuation, with stability and subharmonic branches")
+    _model_arguments(p)
+    p.add_argument("--param", default="omega", help="continuation parameter (default omega)")
+    p.add_argument("--range", nargs=2, type=float, required=True, metavar=("A", "B"), help="parameter range")
+    p.add_argument("--subharmonics", default="", help="period multiples to switch onto at period doubling, e.g. 2,4")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="set a parameter (repeatable)")
+    p.add_argument("--steps", type=int, default=1024, help="RK4 steps per forcing period (default 1024)")
+    p.add_argument("--step", type=float, default=0.02, help="initial arclength step (default 0.02)")
+    p.add_argument("--out", default=None, help="CSV file for the branch table")
+    p.add_argument("--plot", default=None, help="figure file (PNG, SVG or PDF)")
+    p.set_defaults(run=run_resonance)
+
+
+def run_resonance(args) -> int:
+    import sys
+
+    from gearsym.derive.pipeline import derive
+    from gearsym.engine.continuation import ContinuationSettings, resonance_curve
+    from gearsym.engine.integrate import Settings
+    from gearsym.engine.table import write_branches
+    from gearsym.errors import ParameterError
+
+    model = derive(args.model, options=parse_option_args(args.option) or None)
+    system = model.compile(backend="c").with_params(**parse_set_args(args.set))
+    if args.param not in system.param_names:
+        raise ParameterError(f"'{args.param}' is not a parameter of this model (parameters: "
+                             f"{', '.join(system.param_names)})")
+    try:
+        subs = tuple(int(x) for x in args.subharmonics.split(",") if x.strip())
+    except ValueError:
+        raise ParameterError(f"--subharmonics '{args.subharmonics}' must be whole numbers such as 2,4") from None
+    cont = ContinuationSettings(step=args.step, subharmonics=subs, progress=True)
+    branches = resonance_curve(system, param=args.param, start=args.range[0], stop=args.range[1],
+                               settings=Settings(steps=args.steps), cont=cont)
+    for br in branches:
+        pds = [f"{p.value:.6g}" for p in br.points if p.label == "period-doubling"]
+        unstable = [p.value for p in br.points if not p.stable]
+        span = f", unstable on [{min(unstable):.6g}, {max(unstable):.6g}]" if unstable else ""
+        print(f"branch {br.id} ({br.multiple}T): {len(br.points)} points, max amplitude "
+              f"{max(p.amplitude for p in br.points):.6g}{span}; period doubling at {', '.join(pds) or 'none'}; "
+              f"{br.end}")
+    meta = {"model": model.name, "hash": model.model_hash, "param": args.param, "params": system.params}
+    if args.out:
+        write_branches(branches, args.out, system.state_names, meta)
+        print(f"wrote {args.out}", file=sys.stderr)
+    if args.plot:
+        from gearsym.plot.resonance import plot_resonance
+
+        plot_resonance(branches, args.plot, param=args.param, title=f"{model.title}")
+        print(f"wrote {args.plot}", file=sys.stderr)
+    return 0
+
+
+REGISTRY = (add_models, add_derive, add_generate, add_periodic, add_resonance, add_demo, add_doc)

@@ -1,0 +1,48 @@
+"""Resonance curves in the papers' style: black stable, red unstable, one line per branch."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from gearsym.engine.continuation import Branch  # noqa: E402
+
+STYLES = {1: "-", 2: "--", 4: ":", 8: "-."}
+
+
+def plot_resonance(branches: list[Branch], path: str | Path, *, param: str = "omega", title: str = "",
+                   ylabel: str = "amplitude A") -> Path:
+    """Draw ``branches`` and save to ``path`` (PNG, SVG or PDF by suffix)."""
+    fig, ax = plt.subplots(figsize=(7, 4.5), dpi=130)
+    for br in branches:
+        pts = br.points
+        style = STYLES.get(br.multiple, "-")
+        for a, b in zip(pts, pts[1:]):
+            colour = "black" if (a.stable and b.stable) else "red"
+            ax.plot([a.value, b.value], [a.amplitude, b.amplitude], style, color=colour, lw=1.4)
+        for p in pts:
+            if p.label == "period-doubling":
+                ax.plot(p.value, p.amplitude, "o", mfc="white", mec="blue", ms=6, zorder=5)
+            elif p.label == "fold":
+                ax.plot(p.value, p.amplitude, "s", mfc="white", mec="green", ms=5, zorder=5)
+    handles = [plt.Line2D([], [], color="black", label="stable"), plt.Line2D([], [], color="red", label="unstable")]
+    for m in sorted({br.multiple for br in branches}):
+        handles.append(plt.Line2D([], [], color="gray", ls=STYLES.get(m, "-"), label="main (1T)" if m == 1 else f"1/{m} subharmonic ({m}T)"))
+    handles += [plt.Line2D([], [], ls="", marker="o", mfc="white", mec="blue", label="period doubling"),
+                plt.Line2D([], [], ls="", marker="s", mfc="white", mec="green", label="fold")]
+    ax.legend(handles=handles, fontsize=8, loc="best")
+    ax.set_xlabel(param)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
