@@ -165,7 +165,11 @@ def trace_branch(problem: _Problem, X0, tangent0, lo, hi, cs: ContinuationSettin
             continue
         label = ""
         if np.sign(tn[-1]) != np.sign(t[-1]) and abs(t[-1]) > 1e-12:
-            label = "fold"
+            located = _locate_fold(problem, X, t, s, cs)
+            if located is not None:
+                branch.points.append(_point(problem, located[0], located[1], branch.id, cs, "fold"))
+            else:
+                label = "fold"
         if np.sign(_pd_indicator(Mn)) != np.sign(_pd_indicator(M)):
             located = _locate_pd(problem, X, t, s, M, cs)
             if located is not None:
@@ -219,6 +223,36 @@ def _collapsed(problem: _Problem, X) -> bool:
     half = (problem.m // 2) * s.forcing_period
     y = flow(s, X[:-1], 0.0, half, steps=problem.settings.steps * (problem.m // 2), settings=problem.settings).y
     return np.linalg.norm(y - X[:-1]) < 1e-5 * (1 + np.linalg.norm(X[:-1]))
+
+
+def _locate_fold(problem, X, t, s, cs, tol=1e-10):
+    """Secant on the arclength for the turning point: the tangent's parameter component vanishes."""
+    def indicator(c):
+        res = _correct(problem, X + c * t, t, cs)
+        if res is None:
+            return None, None
+        return _tangent(res[1], t)[-1], res
+
+    a, fa = 0.0, t[-1]
+    b = s
+    fb, best = indicator(b)
+    if best is None:
+        return None
+    for _ in range(40):
+        c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
+        if not (min(a, b) < c < max(a, b)):
+            c = 0.5 * (a + b)
+        fc, res = indicator(c)
+        if res is None:
+            return None
+        best = res
+        if abs(b - a) < tol * (1 + s) or abs(fc) < 1e-12:
+            break
+        if np.sign(fc) == np.sign(fa):
+            a, fa = c, fc
+        else:
+            b, fb = c, fc
+    return best[0], best[2]
 
 
 def _locate_pd(problem, X, t, s, M, cs, tol=1e-10):
