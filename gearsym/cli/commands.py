@@ -51,14 +51,22 @@ def run_derive(args) -> int:
 
 
 def add_demo(sub) -> None:
-    p = sub.add_parser("demo", help="derive a built-in model and write its equations to ./gearsym-out/")
+    p = sub.add_parser("demo", help="derive, generate, simulate and plot a built-in model into ./gearsym-out/")
     p.add_argument("--model", default="neither_shaft", help="built-in model to run (default neither_shaft)")
     p.add_argument("--out", default="gearsym-out", help="output directory (default ./gearsym-out)")
     p.set_defaults(run=run_demo)
 
 
 def run_demo(args) -> int:
+    """derive -> generate -> compile -> periodic orbit -> resonance curve with its 1/2 subharmonic -> plot."""
+    import sys
+
+    from gearsym.codegen.render import write_bundle
     from gearsym.derive.pipeline import derive
+    from gearsym.engine.continuation import ContinuationSettings, resonance_curve
+    from gearsym.engine.shooting import shoot
+    from gearsym.engine.table import write_branches
+    from gearsym.plot.resonance import plot_resonance
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -68,7 +76,24 @@ def run_demo(args) -> int:
     (out / f"{model.name}.tex").write_text(model.latex() + "\n", encoding="utf-8")
     (out / f"{model.name}.json").write_text(json.dumps(model.as_dict(), indent=2) + "\n", encoding="utf-8")
     print(text)
-    print(f"\nwrote {out / model.name}.txt, .tex and .json")
+    written = write_bundle(model.bundle, out / "generated")
+    print(f"\ngenerated {', '.join(str(p) for p in written)}")
+    system = model.compile(backend="c")
+    print(f"compiled with the {system.backend} backend")
+    if system.forcing_period is None or "omega" not in system.param_names:
+        return 0
+    orbit = shoot(system)
+    print(f"periodic orbit at omega = {system.params['omega']:.6g}: amplitude {orbit.amplitude:.6g}, "
+          f"{'stable' if orbit.stable else 'unstable (' + orbit.label + ')'}, {orbit.iterations} Newton iterations")
+    print("tracing the resonance curve over omega in [0.5, 2.0] with its 1/2-subharmonic branch ...", file=sys.stderr)
+    branches = resonance_curve(system, start=0.5, stop=2.0, cont=ContinuationSettings(subharmonics=(2,)))
+    meta = {"model": model.name, "hash": model.model_hash, "param": "omega", "params": system.params}
+    write_branches(branches, out / f"{model.name}_resonance.csv", system.state_names, meta)
+    plot_resonance(branches, out / f"{model.name}_resonance.png", title=model.title)
+    for br in branches:
+        pds = ", ".join(f"{p.value:.5g}" for p in br.points if p.label == "period-doubling") or "none"
+        print(f"branch {br.id} ({br.multiple}T): {len(br.points)} points, period doubling at {pds}")
+    print(f"wrote {out}/{model.name}.txt, .tex, .json, _resonance.csv and _resonance.png")
     return 0
 
 

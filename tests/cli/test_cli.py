@@ -68,6 +68,8 @@ def test_demo_writes_its_outputs(tmp_path):
     assert data["model"] == "neither_shaft"
     assert (out / "neither_shaft.tex").read_text().startswith("$")
     assert "x_m''" in (out / "neither_shaft.txt").read_text()
+    assert (out / "neither_shaft_resonance.png").stat().st_size > 10_000
+    assert (out / "generated" / "neither_shaft" / "model.c").is_file()
 
 
 def test_jupyter_and_terminal_display():
