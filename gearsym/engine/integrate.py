@@ -2,7 +2,8 @@
 
 The step loop runs in C (``templates/c/integrate.c``): fixed-step RK4 that
 steps exactly to every switching crossing and known time discontinuity and
-applies the saltation matrix to the monodromy there. :class:`Settings` holds
+applies the saltation matrix to the monodromy there. On the Python backend the
+same RK4 runs as a Python twin (:mod:`gearsym.engine.rk4_python`), slowly. :class:`Settings` holds
 the run settings of one analysis.
 """
 
@@ -76,12 +77,20 @@ def flow(system: System, y0, t0: float, t1: float, *, steps: int, settings: Sett
     >>> out.monodromy.shape
     (2, 2)
     """
-    if system.backend != "c":
-        raise IntegrationError("the integrators need the C backend (no C compiler was found)")
-    lib = system.library.lib
     n = system.n_state
     y = np.array(y0, dtype=float).copy()
     phi = np.eye(n) if variational else None
+    mode = {"locate": 0, "paper": 1}[settings.events]
+    if system.backend != "c":
+        if settings.method != "rk4":
+            raise IntegrationError("the adaptive integrator needs the C backend (no C compiler was found)")
+        from gearsym.engine.rk4_python import rk4
+
+        y, phi, rec, events, evals, status = rk4(system.library.module, system.p, float(t0), float(t1), int(steps),
+                                                 mode, y, phi, settings.saltation, record)
+        _check(status, t1)
+        return Flow(y, phi, rec, events, evals)
+    lib = system.library.lib
     if settings.method == "dp45" and not record:
         info = np.zeros(4)
         status = lib.gs_dp45(float(t0), float(t1), settings.rtol, settings.atol, y.ctypes.data_as(_P),
@@ -91,7 +100,6 @@ def flow(system: System, y0, t0: float, t1: float, *, steps: int, settings: Sett
         return Flow(y, phi, None, int(info[1]), int(info[2]))
     rec = np.empty((steps + 1, n)) if record else None
     info = np.zeros(3)
-    mode = {"locate": 0, "paper": 1}[settings.events]
     status = lib.gs_rk4(float(t0), float(t1), int(steps), mode, y.ctypes.data_as(_P), system.p.ctypes.data_as(_P),
                         phi.ctypes.data_as(_P) if phi is not None else None, int(settings.saltation),
                         rec.ctypes.data_as(_P) if rec is not None else None, info.ctypes.data_as(_P))

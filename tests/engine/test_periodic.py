@@ -113,3 +113,22 @@ def test_shooting_failure_is_a_result_with_a_reason():
     system = gearsym.derive(ODE / "duffing.toml").compile(backend="c")
     orbit = shoot(system, [1e3, 1e3], max_iter=1)
     assert not orbit.converged and orbit.reason
+
+
+@pytest.mark.parametrize("name, gate, omega", [("neither_shaft", "contact", 1.1), ("two_stage", "contact", None),
+                                               ("micro_segment", "always", None)])
+def test_python_twin_integrator_matches_c(name, gate, omega):
+    m = model(name, options=(("mesh_damping", gate),))
+    c, py = m.compile(backend="c"), m.compile(backend="python")
+    if omega is not None:
+        c, py = c.with_params(omega=omega), py.with_params(omega=omega)
+    y0 = shoot(c).state if name == "neither_shaft" else np.full(c.n_state, 0.5)
+    T = c.forcing_period
+    a = flow(c, y0, 0.0, T, steps=256, variational=True)
+    b = flow(py, y0, 0.0, T, steps=256, variational=True)
+    assert a.events == b.events and a.evaluations == b.evaluations
+    np.testing.assert_allclose(b.y, a.y, rtol=1e-10, atol=1e-11)
+    np.testing.assert_allclose(b.monodromy, a.monodromy, rtol=1e-9, atol=1e-10)
+    paper_c = flow(c, y0, 0.0, T, steps=256, settings=Settings(events="paper")).y
+    paper_py = flow(py, y0, 0.0, T, steps=256, settings=Settings(events="paper")).y
+    np.testing.assert_allclose(paper_py, paper_c, rtol=1e-10, atol=1e-11)
