@@ -24,32 +24,26 @@ def _integer_power(printer, expr) -> str | None:
     return f"(1.0/({product}))"
 
 
-class CPrinter(C99CodePrinter):
+class _Conventions:
+    """What both printers share: products for integer powers, ``gs_mod`` and ``gs_sinc``."""
+
+    def _print_Pow(self, expr):
+        return _integer_power(self, expr) or super()._print_Pow(expr)
+
+    def _print_Mod(self, expr):
+        a, b = expr.args
+        return f"gs_mod({self._print(a)}, {self._print(b)})"
+
+    def _print_sinc(self, expr):
+        return f"gs_sinc({self._print(expr.args[0])})"
+
+
+class CPrinter(_Conventions, C99CodePrinter):
     """C99 with expanded integer powers and the gearsym helpers."""
 
-    def _print_Pow(self, expr):
-        return _integer_power(self, expr) or super()._print_Pow(expr)
 
-    def _print_Mod(self, expr):
-        a, b = expr.args
-        return f"gs_mod({self._print(a)}, {self._print(b)})"
-
-    def _print_sinc(self, expr):
-        return f"gs_sinc({self._print(expr.args[0])})"
-
-
-class PyPrinter(PythonCodePrinter):
+class PyPrinter(_Conventions, PythonCodePrinter):
     """Python (``math`` module) with the same conventions as :class:`CPrinter`."""
-
-    def _print_Pow(self, expr):
-        return _integer_power(self, expr) or super()._print_Pow(expr)
-
-    def _print_Mod(self, expr):
-        a, b = expr.args
-        return f"gs_mod({self._print(a)}, {self._print(b)})"
-
-    def _print_sinc(self, expr):
-        return f"gs_sinc({self._print(expr.args[0])})"
 
 
 def c_code(expr) -> str:

@@ -18,15 +18,7 @@ import sympy as sp
 from gearsym._version import __version__
 from gearsym.codegen.kernel import Kernel, build_kernel
 from gearsym.codegen.printers import c_code, py_code
-
-
-def templates_dir() -> Path:
-    """The ``templates/`` folder: ``gearsym/templates`` when installed, the checkout's ``templates/`` otherwise."""
-    package = Path(__file__).resolve().parents[1]
-    installed = package / "templates"
-    if (installed / "c").is_dir():
-        return installed
-    return package.parent / "templates"
+from gearsym.paths import templates_dir
 
 
 @dataclass(frozen=True)

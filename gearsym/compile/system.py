@@ -99,7 +99,7 @@ class PyLibrary:
 
 def integrator_source() -> str:
     """The shipped C integrators (``templates/c/integrate.c``), compiled beside every model."""
-    from gearsym.codegen.render import templates_dir
+    from gearsym.paths import templates_dir
 
     return (templates_dir() / "c" / "integrate.c").read_text(encoding="utf-8")
 

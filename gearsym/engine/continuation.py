@@ -225,24 +225,26 @@ def _collapsed(problem: _Problem, X) -> bool:
     return np.linalg.norm(y - X[:-1]) < 1e-5 * (1 + np.linalg.norm(X[:-1]))
 
 
-def _locate_fold(problem, X, t, s, cs, tol=1e-10):
-    """Secant on the arclength for the turning point: the tangent's parameter component vanishes."""
-    def indicator(c):
-        res = _correct(problem, X + c * t, t, cs)
-        if res is None:
-            return None, None
-        return _tangent(res[1], t)[-1], res
+def _secant_on_arclength(problem, X, t, s, cs, f0, indicator, tol=1e-10):
+    """Find where ``indicator`` of the corrected point vanishes between arclength 0 and ``s``.
 
-    a, fa = 0.0, t[-1]
+    ``indicator(result)`` maps a corrector result to a number; ``f0`` is its
+    value at ``X``. Returns ``(X, M)`` at the located point, or ``None``.
+    """
+    def at(c):
+        res = _correct(problem, X + c * t, t, cs)
+        return (None, None) if res is None else (indicator(res), res)
+
+    a, fa = 0.0, f0
     b = s
-    fb, best = indicator(b)
+    fb, best = at(b)
     if best is None:
         return None
     for _ in range(40):
         c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
         if not (min(a, b) < c < max(a, b)):
             c = 0.5 * (a + b)
-        fc, res = indicator(c)
+        fc, res = at(c)
         if res is None:
             return None
         best = res
@@ -255,30 +257,14 @@ def _locate_fold(problem, X, t, s, cs, tol=1e-10):
     return best[0], best[2]
 
 
-def _locate_pd(problem, X, t, s, M, cs, tol=1e-10):
-    """Secant on the arclength for ``det(M + I) = 0`` between ``X`` and the next point."""
-    a, fa = 0.0, _pd_indicator(M)
-    b = s
-    res = _correct(problem, X + b * t, t, cs)
-    if res is None:
-        return None
-    fb, best = _pd_indicator(res[2]), res
-    for _ in range(40):
-        c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
-        if not (min(a, b) < c < max(a, b)):
-            c = 0.5 * (a + b)
-        res_c = _correct(problem, X + c * t, t, cs)
-        if res_c is None:
-            return None
-        fc = _pd_indicator(res_c[2])
-        best = res_c
-        if abs(b - a) < tol * (1 + s) or abs(fc) < 1e-12:
-            break
-        if np.sign(fc) == np.sign(fa):
-            a, fa = c, fc
-        else:
-            b, fb = c, fc
-    return best[0], best[2]
+def _locate_fold(problem, X, t, s, cs):
+    """The turning point: the tangent's parameter component vanishes."""
+    return _secant_on_arclength(problem, X, t, s, cs, t[-1], lambda res: _tangent(res[1], t)[-1])
+
+
+def _locate_pd(problem, X, t, s, M, cs):
+    """The period-doubling point: ``det(M + I)`` vanishes."""
+    return _secant_on_arclength(problem, X, t, s, cs, _pd_indicator(M), lambda res: _pd_indicator(res[2]))
 
 
 def resonance_curve(

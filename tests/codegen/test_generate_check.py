@@ -5,7 +5,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from gearsym.codegen.render import check_generated, generate, templates_dir, write_bundle
+from gearsym.codegen.render import check_generated, generate, write_bundle
+from gearsym.paths import templates_dir
 from tests.scenarios import model
 
 ROOT = Path(__file__).parents[2]
