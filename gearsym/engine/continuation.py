@@ -19,6 +19,7 @@ points (a complex pair through the unit circle) are labelled.
 from __future__ import annotations
 
 import sys
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -146,6 +147,7 @@ def trace_branch(problem: _Problem, X0, tangent0, lo, hi, cs: ContinuationSettin
     X, t, s = X0, (tangent0 / np.linalg.norm(tangent0) if seeded else _tangent(DG, tangent0)), cs.step
     branch.points.append(_point(problem, X, M, branch.id, cs))
     start = X0.copy()
+    started = time.perf_counter()
     while len(branch.points) < cs.max_points:
         try:
             result = _correct(problem, X + s * t, t, cs)
@@ -183,8 +185,9 @@ def trace_branch(problem: _Problem, X0, tangent0, lo, hi, cs: ContinuationSettin
         X, t, M = Xn, tn, Mn
         branch.points.append(_point(problem, X, M, branch.id, cs, label))
         if cs.progress:
-            print(f"  branch {branch.id} ({problem.m}T): {problem.param} = {X[-1]:.6g}, "
-                  f"{len(branch.points)} points", file=sys.stderr, flush=True)
+            rate = len(branch.points) / max(time.perf_counter() - started, 1e-9)
+            print(f"\r  branch {branch.id} ({problem.m}T): {problem.param} = {X[-1]:.6g}, "
+                  f"{len(branch.points)} points, {rate:.1f} points/s   ", end="", file=sys.stderr, flush=True)
         if not lo <= X[-1] <= hi:
             branch.end = "left the range"
             return branch
@@ -302,6 +305,8 @@ def resonance_curve(
     branches: list[Branch] = []
     pd_points: list = []
     main = trace_branch(problem, X0, direction, lo, hi, cont, Branch(0, 1), pd_points)
+    if cont.progress:
+        print(file=sys.stderr)
     branches.append(main)
     queue = [(1, pd, pd_points) for pd in pd_points]
     reached: list = []
@@ -324,6 +329,8 @@ def resonance_curve(
             trace_branch(doubled, Xpd.copy(), tangent, lo, hi, cont, branch, new_pd, seeded=True, ends=others)
         except IntegrationError as err:
             branch.end = f"divergent: {err}"
+        if cont.progress:
+            print(file=sys.stderr)
         reached += [Xe for Xe, _ in others if branch.end.endswith(f"{Xe[-1]:.6g}")]
         branches.append(branch)
         queue += [(2 * m, pd, new_pd) for pd in new_pd]
