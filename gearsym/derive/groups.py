@@ -122,6 +122,8 @@ def build_groups(cat: Catalogue) -> tuple[tuple[Group, ...], Scales, dict[sp.Sym
     W = OMEGA
 
     # ---- time scale and the reference mesh
+    # Some solutions refer to groups defined just below (mu, eps, mu_<mesh>); their symbols are
+    # made here with the same name and assumption that B.add gives them, so they are the same symbol.
     mu_sym = S.positive(B.renames.get("mu", "mu"))
     if opts.time_scale == "mesh":
         c1_phys = c1 = sp.S.One
