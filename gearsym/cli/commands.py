@@ -101,13 +101,22 @@ def add_doc(sub) -> None:
     p = sub.add_parser("doc", help="regenerate a page of the documentation")
     p.add_argument("page", choices=("models",), help="which page")
     p.add_argument("--out", default="docs/models.md", help="file to write (default docs/models.md)")
+    p.add_argument("--check", action="store_true", help="exit 1 if the file differs from a fresh rendering")
     p.set_defaults(run=run_doc)
 
 
 def run_doc(args) -> int:
     from gearsym.derive.docpage import render_models_page
 
-    Path(args.out).write_text(render_models_page(), encoding="utf-8")
+    page = render_models_page()
+    path = Path(args.out)
+    if args.check:
+        if not path.is_file() or path.read_text(encoding="utf-8") != page:
+            print(f"stale: {path}")
+            return 1
+        print(f"{path} is fresh")
+        return 0
+    path.write_text(page, encoding="utf-8")
     print(f"wrote {args.out}")
     return 0
 
