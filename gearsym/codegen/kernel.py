@@ -20,7 +20,7 @@ Each product ``J.v`` is left to the integrator's loop; nothing here expands
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import sympy as sp
 from sympy.core.function import AppliedUndef
@@ -77,7 +77,6 @@ class Kernel:
     switching_dt: tuple[sp.Expr, ...]
     period: sp.Expr | None
     events: tuple[tuple[sp.Expr, sp.Expr], ...]
-    uses_time: bool = field(default=True)
 
     @property
     def n_state(self) -> int:

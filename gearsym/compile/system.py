@@ -53,6 +53,7 @@ class CLibrary:
         self.names = json.loads(lib.gearsym_names().decode())
         self.model_hash = lib.gearsym_model_hash().decode()
         self.n_time_events = lib.gearsym_n_time_events()
+        self.n_derived = lib.gearsym_n_derived()
 
     @staticmethod
     def _ptr(a: np.ndarray):
@@ -83,6 +84,7 @@ class PyLibrary:
         self.names = {"state": module.STATE_NAMES, "param": module.PARAM_NAMES, "switching": module.SWITCHING_NAMES}
         self.model_hash = module.MODEL_HASH
         self.n_time_events = module.N_TIME_EVENTS
+        self.n_derived = module.N_DERIVED
 
     def call(self, name: str, t: float, y: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
         getattr(self.module, name)(float(t), y, p, out)
@@ -214,8 +216,7 @@ def _parameter_vector(library, names, current, changes, check) -> dict:
         raise ParameterError([f"no value for the parameter '{k}'" for k in missing])
     if check is not None:
         check(params)
-    n_derived = len(library.names.get("derived", ())) if isinstance(library, CLibrary) else library.module.N_DERIVED
-    p = np.zeros(len(names) + n_derived)
+    p = np.zeros(len(names) + library.n_derived)
     p[: len(names)] = [params[k] for k in names]
     library.prepare(p)
     return {"params": params, "p": p}

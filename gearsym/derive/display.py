@@ -36,10 +36,6 @@ def arrange(expr: sp.Expr, params: set[sp.Symbol]) -> sp.Expr:
     return sp.Add(*out)
 
 
-def _prime(model: "DerivedModel") -> str:
-    return "'" if not model.dimensional else "_dot"
-
-
 def _law_lines(model: "DerivedModel", latex: bool) -> list[tuple[str, str]]:
     """``(lhs, rhs)`` definitions of f and g for each mesh."""
     rows = []

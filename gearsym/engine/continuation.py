@@ -26,7 +26,7 @@ import numpy as np
 
 from gearsym.compile.system import System
 from gearsym.engine.floquet import multipliers, stability
-from gearsym.engine.integrate import IntegrationError, Settings, flow
+from gearsym.engine.integrate import IntegrationError, Settings, flow, steps_for
 from gearsym.engine.shooting import orbit_amplitude, shoot
 
 
@@ -84,7 +84,7 @@ class _Problem:
     def period_map(self, y, lam, variational=False):
         s = self.at(lam)
         T = self.m * s.forcing_period
-        return flow(s, y, 0.0, T, steps=self.settings.steps * self.m, settings=self.settings, variational=variational)
+        return flow(s, y, 0.0, T, steps=steps_for(s, T, self.settings), settings=self.settings, variational=variational)
 
     def residual(self, X):
         out = self.period_map(X[:-1], X[-1], variational=True)
@@ -224,7 +224,7 @@ def _collapsed(problem: _Problem, X) -> bool:
     """A doubled orbit whose half-period map returns to the start is the lower-period orbit again."""
     s = problem.at(X[-1])
     half = (problem.m // 2) * s.forcing_period
-    y = flow(s, X[:-1], 0.0, half, steps=problem.settings.steps * (problem.m // 2), settings=problem.settings).y
+    y = flow(s, X[:-1], 0.0, half, steps=steps_for(s, half, problem.settings), settings=problem.settings).y
     return np.linalg.norm(y - X[:-1]) < 1e-5 * (1 + np.linalg.norm(X[:-1]))
 
 

@@ -62,6 +62,11 @@ class Flow:
     evaluations: int
 
 
+def steps_for(system: System, T: float, settings: Settings) -> int:
+    """RK4 steps for a span of ``T``: ``settings.steps`` per forcing period."""
+    return settings.steps * max(1, int(round(T / system.forcing_period)))
+
+
 def flow(system: System, y0, t0: float, t1: float, *, steps: int, settings: Settings = Settings(),
          variational: bool = False, record: bool = False) -> Flow:
     """Integrate ``system`` from ``(t0, y0)`` to ``t1`` in ``steps`` RK4 steps.

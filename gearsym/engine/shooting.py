@@ -15,7 +15,7 @@ import numpy as np
 
 from gearsym.compile.system import System
 from gearsym.engine.floquet import multipliers, stability
-from gearsym.engine.integrate import IntegrationError, Settings, flow
+from gearsym.engine.integrate import IntegrationError, Settings, flow, steps_for
 from gearsym.errors import GearsymError
 
 
@@ -60,8 +60,7 @@ class PeriodicOrbit:
 
 
 def _map(system, y, T, settings, variational):
-    steps = settings.steps * max(1, int(round(T / system.forcing_period)))
-    return flow(system, y, 0.0, T, steps=steps, settings=settings, variational=variational)
+    return flow(system, y, 0.0, T, steps=steps_for(system, T, settings), settings=settings, variational=variational)
 
 
 def orbit_amplitude(system: System, y0, T: float, settings: Settings, coordinate: int = 0) -> float:
@@ -72,7 +71,7 @@ def orbit_amplitude(system: System, y0, T: float, settings: Settings, coordinate
     """
     from scipy.optimize import brentq
 
-    steps = settings.steps * max(1, int(round(T / system.forcing_period)))
+    steps = steps_for(system, T, settings)
     out = flow(system, y0, 0.0, T, steps=steps, settings=settings, record=True)
     grid, ys = np.linspace(0.0, T, steps + 1), out.samples
     values = ys[:, coordinate]

@@ -59,6 +59,28 @@ static void gs_force_from_sides(gs_ctx *c)
     }
 }
 
+/* the sides of every surface, and the mesh regions, from the state itself */
+static void gs_sides(gs_ctx *c, double t, const double *y)
+{
+    double hv[GS_MAXS];
+    switching(t, y, c->p, hv);
+    for (int i = 0; i < c->ns; ++i) c->side[i] = hv[i] >= 0.0 ? 1 : -1;
+    gs_force_from_sides(c);
+}
+
+/* set up the context; 0 on success, 2 if the system is too large for the fixed buffers */
+static int gs_init(gs_ctx *c, double t0, const double *y, const double *p)
+{
+    c->n = gearsym_n_state();
+    c->ns = gearsym_n_switching();
+    c->nm = gearsym_n_meshes();
+    c->p = p;
+    c->evals = 0;
+    if (c->n > GS_MAXN || c->ns > GS_MAXS) return 2;
+    gs_sides(c, t0, y);
+    return 0;
+}
+
 static void gs_field(gs_ctx *c, double t, const double *y, const double *Phi, double *dy, double *dPhi)
 {
     int n = c->n;
@@ -204,17 +226,8 @@ int gs_rk4(double t0, double t1, int nsteps, int mode, double *y, const double *
            double *Phi, int saltation, double *rec, double *info)
 {
     gs_ctx c;
-    c.n = gearsym_n_state();
-    c.ns = gearsym_n_switching();
-    c.nm = gearsym_n_meshes();
-    c.p = p;
-    c.evals = 0;
+    if (gs_init(&c, t0, y, p)) { info[0] = 2; return 2; }
     int n = c.n, nn = n * n, events = 0;
-    if (n > GS_MAXN || c.ns > GS_MAXS) { info[0] = 2; return 2; }
-    double hv[GS_MAXS];
-    switching(t0, y, p, hv);
-    for (int i = 0; i < c.ns; ++i) c.side[i] = hv[i] >= 0.0 ? 1 : -1;
-    gs_force_from_sides(&c);
 
     int ni = 0;
     double *instants = gs_instants(p, t0, t1, &ni);
@@ -240,9 +253,7 @@ int gs_rk4(double t0, double t1, int nsteps, int mode, double *y, const double *
                     memcpy(y, yn, sizeof(double) * n);
                     if (Pcur) memcpy(Pcur, Pn, sizeof(double) * nn);
                 }
-                switching(tb, y, p, hv);
-                for (int s = 0; s < c.ns; ++s) c.side[s] = hv[s] >= 0.0 ? 1 : -1;
-                gs_force_from_sides(&c);
+                gs_sides(&c, tb, y);
                 t = tb;
                 continue;
             }
@@ -334,17 +345,9 @@ int gs_dp45(double t0, double t1, double rtol, double atol, double *y, const dou
             double *Phi, int saltation, double *info)
 {
     gs_ctx c;
-    c.n = gearsym_n_state();
-    c.ns = gearsym_n_switching();
-    c.nm = gearsym_n_meshes();
-    c.p = p;
-    c.evals = 0;
+    if (gs_init(&c, t0, y, p)) { info[0] = 2; return 2; }
     int n = c.n, nn = n * n, events = 0, accepted = 0, status = 0;
-    if (n > GS_MAXN || c.ns > GS_MAXS) { info[0] = 2; return 2; }
-    double hv[GS_MAXS], yn[GS_MAXN], Pn[GS_MAXN * GS_MAXN], err[GS_MAXN];
-    switching(t0, y, p, hv);
-    for (int i = 0; i < c.ns; ++i) c.side[i] = hv[i] >= 0.0 ? 1 : -1;
-    gs_force_from_sides(&c);
+    double yn[GS_MAXN], Pn[GS_MAXN * GS_MAXN], err[GS_MAXN];
     int ni = 0, next_instant = 0;
     double *instants = gs_instants(p, t0, t1, &ni);
     double t = t0, h = (t1 - t0) * 1e-3;
