@@ -21,6 +21,27 @@ STYLES = {1: "-", 2: "--", 4: ":", 8: "-."}
 FORMATS = ("png", "svg", "pdf")
 
 
+def stability_runs(points) -> list[tuple[str, list]]:
+    """The points cut into runs drawn as one polyline each: black where both ends of a segment are stable, red
+    otherwise. Consecutive runs share their end point, so the curve is unbroken and a dashed style shows.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace as P
+    >>> pts = [P(stable=s) for s in (True, True, False, False, True)]
+    >>> [(c, len(r)) for c, r in stability_runs(pts)]
+    [('black', 2), ('red', 4)]
+    """
+    runs: list[tuple[str, list]] = []
+    for a, b in zip(points, points[1:]):
+        colour = "black" if (a.stable and b.stable) else "red"
+        if runs and runs[-1][0] == colour:
+            runs[-1][1].append(b)
+        else:
+            runs.append((colour, [a, b]))
+    return runs
+
+
 def plot_resonance(branches: list[Branch], path: str | Path, *, param: str = "omega", title: str = "",
                    ylabel: str = "amplitude A") -> Path:
     """Draw ``branches`` and save to ``path`` (PNG, SVG or PDF by suffix), atomically.
@@ -37,9 +58,8 @@ def plot_resonance(branches: list[Branch], path: str | Path, *, param: str = "om
     for br in branches:
         pts = br.points
         style = STYLES.get(br.multiple, "-")
-        for a, b in zip(pts, pts[1:]):
-            colour = "black" if (a.stable and b.stable) else "red"
-            ax.plot([a.value, b.value], [a.amplitude, b.amplitude], style, color=colour, lw=1.4)
+        for colour, run in stability_runs(pts):
+            ax.plot([p.value for p in run], [p.amplitude for p in run], style, color=colour, lw=1.4)
         for p in pts:
             if p.label == "period-doubling":
                 ax.plot(p.value, p.amplitude, "o", mfc="white", mec="blue", ms=6, zorder=5)

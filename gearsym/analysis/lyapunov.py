@@ -1,0 +1,330 @@
+"""Lyapunov exponents of hybrid systems: tangent dynamics with saltation and QR, or two trajectories.
+
+**Tangent method** (default). Over each renormalisation interval the
+variational equations are integrated with the state
+(``flow(variational=True)``): the interval's monodromy includes the saltation
+matrix of every crossing. The tangent vectors ``Q`` are advanced, ``M Q = Q' R``
+(QR, i.e. Gram-Schmidt), and ``log |R_ii|`` summed. The first ``k`` exponents
+are the sums over the duration (after a discarded transient) divided by the
+time.
+
+**Two-trajectory method** (Benettin et al. 1976): a second trajectory
+starts ``separation (1 + |y|)`` away; after each interval the distance ``d`` is
+measured, ``log(d / d0)`` summed and the second trajectory pulled back to
+``d0`` along the separation. It needs no derivatives and no saltation, which
+makes it the cross-check of the first: the two agree only if the saltation is
+right.
+
+**Error.** The duration is cut into ``blocks`` equal blocks; the error is the
+standard error of the mean of the block estimates.
+
+**Units.** Exponents are given per unit of model time and, for a forced
+model, per forcing period (times ``T``). For a forced model, ``transient``,
+``duration`` and ``interval`` count forcing periods; for an autonomous one
+they are model time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from gearsym.analysis.progress import progress_bar
+from gearsym.compile.system import System
+from gearsym.engine.integrate import flow
+from gearsym.engine.settings import Settings, check_fields
+from gearsym.engine.simulate import steps_over
+from gearsym.errors import ParameterError, SettingsError
+
+METHODS = ("tangent", "two-trajectory")
+CHUNK_STEPS = 2**17   # steps per integrator call of the transient (Ctrl-C is seen between calls)
+MAX_INTERVALS = 10**8
+
+
+@dataclass(frozen=True)
+class LyapunovSettings:
+    """What :func:`lyapunov` computes, and over how long (all validated).
+
+    Attributes
+    ----------
+    transient : float
+        Discarded first: forcing periods (a whole number) for a forced model,
+        model time for an autonomous one.
+    duration : float
+        Averaged over, in the same unit; a whole number of intervals.
+    interval : float
+        Renormalisation (QR) interval, in the same unit: 1 forcing period by
+        default (a whole number of periods for a forced model).
+    spectrum : bool
+        All ``n`` exponents (default: the largest only).
+    method : {"tangent", "two-trajectory"}
+    blocks : int
+        Blocks of the error estimate (at least 2; at most one per interval).
+    separation : float
+        Relative start distance ``d0 / (1 + |y|)`` of the two-trajectory method.
+    progress : bool
+        Show a progress bar on a terminal.
+
+    Examples
+    --------
+    >>> LyapunovSettings(duration=2000).blocks
+    20
+    >>> LyapunovSettings(method="wolf")
+    Traceback (most recent call last):
+    ...
+    gearsym.errors.SettingsError: method = 'wolf' is not one of tangent, two-trajectory
+    """
+
+    transient: float = 1000.0
+    duration: float = 5000.0
+    interval: float = 1.0
+    spectrum: bool = False
+    method: str = "tangent"
+    blocks: int = 20
+    separation: float = 1e-8
+    progress: bool = False
+
+    def __post_init__(self) -> None:
+        problems: list[str] = []
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        check_fields(problems, values, {"duration": ("positive",), "interval": ("positive",),
+                                        "spectrum": ("flag",), "blocks": ("whole", 2, 10**6),
+                                        "separation": ("positive", 1e-2), "progress": ("flag",)})
+        t = self.transient
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not 0 <= t < math.inf:
+            problems.append(f"transient must be a finite number >= 0, not {t!r}")
+        if self.method not in METHODS:
+            problems.append(f"method = {self.method!r} is not one of {', '.join(METHODS)}")
+        if self.method == "two-trajectory" and self.spectrum is True:
+            problems.append("the two-trajectory method gives the largest exponent only; use method = 'tangent' "
+                            "for the spectrum")
+        if not problems:
+            count = self.duration / self.interval
+            if count > MAX_INTERVALS:
+                problems.append(f"duration / interval = {count:g} intervals, more than {MAX_INTERVALS}")
+            elif round(count) < self.blocks:
+                problems.append(f"duration = {self.duration:g} holds {round(count)} intervals of {self.interval:g}, "
+                                f"fewer than blocks = {self.blocks}")
+        if problems:
+            raise SettingsError(problems)
+
+    def as_dict(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+@dataclass(frozen=True)
+class LyapunovResult:
+    """Lyapunov exponents, largest first, with their error estimates.
+
+    Attributes
+    ----------
+    exponents_per_time, error : ndarray
+        Per unit of model time; ``error`` is the standard error of the mean over blocks.
+    exponents_per_period, error_per_period : ndarray or None
+        Times the forcing period; ``None`` for an autonomous model.
+    method : str
+    transient, duration, interval : float
+        As run, in ``unit``.
+    unit : str
+        ``"forcing periods"`` or ``"model time"``.
+    period : float or None
+        The forcing period.
+    running : ndarray
+        The running estimate per unit time after each interval, shape ``(intervals, k)``.
+    final_state : ndarray
+        The state at the end (at forcing phase 0 for a forced model).
+    saltation : bool
+        Whether the saltation matrices were applied (tangent method).
+    """
+
+    exponents_per_time: np.ndarray
+    error: np.ndarray
+    exponents_per_period: np.ndarray | None
+    error_per_period: np.ndarray | None
+    method: str
+    transient: float
+    duration: float
+    interval: float
+    unit: str
+    period: float | None
+    blocks: int
+    running: np.ndarray = field(repr=False)
+    final_state: np.ndarray = field(repr=False)
+    saltation: bool = True
+    state_names: tuple[str, ...] = ()
+    params: dict = field(default_factory=dict)
+
+    @property
+    def lambda1(self) -> float:
+        """The largest exponent per unit time."""
+        return float(self.exponents_per_time[0])
+
+    @property
+    def lambda1_error(self) -> float:
+        return float(self.error[0])
+
+    def as_dict(self) -> dict:
+        """The JSON form (``gearsym lyapunov --json``); per-period keys only for a forced model."""
+        out = {"exponents_per_time": [float(v) for v in self.exponents_per_time],
+               "error": [float(v) for v in self.error]}
+        if self.exponents_per_period is not None:
+            out["exponents_per_period"] = [float(v) for v in self.exponents_per_period]
+            out["error_per_period"] = [float(v) for v in self.error_per_period]
+            out["period"] = self.period
+        out |= {"sum_per_time": float(np.sum(self.exponents_per_time)), "method": self.method,
+                "transient": self.transient, "duration": self.duration, "interval": self.interval,
+                "unit": self.unit, "blocks": self.blocks, "saltation": self.saltation,
+                "final_state": [float(v) for v in self.final_state], "state_names": list(self.state_names),
+                "params": self.params}
+        return out
+
+
+def qr_step(Q: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Advance the tangent vectors ``Q`` by ``M`` and reorthonormalise: ``(Q', log |diag R|)``.
+
+    Examples
+    --------
+    >>> Q, logs = qr_step(np.eye(2), np.diag([np.e, 1.0]))
+    >>> np.round(logs, 12).tolist()
+    [1.0, 0.0]
+    """
+    Qn, R = np.linalg.qr(M @ Q)
+    d = np.diag(R)
+    with np.errstate(divide="ignore"):
+        logs = np.log(np.abs(d))
+    return Qn * np.where(d < 0, -1.0, 1.0), logs
+
+
+def block_statistics(logs: np.ndarray, dt: float, blocks: int) -> tuple[np.ndarray, np.ndarray]:
+    """Mean exponent per unit time of ``logs`` (one row per interval of ``dt``) and its standard error over blocks.
+
+    Examples
+    --------
+    >>> mean, err = block_statistics(np.full((40, 1), 0.5), 2.0, 4)
+    >>> float(mean[0]), float(err[0])
+    (0.25, 0.0)
+    """
+    logs = np.atleast_2d(np.asarray(logs, dtype=float).T).T
+    mean = logs.sum(axis=0) / (len(logs) * dt)
+    parts = [p.sum(axis=0) / (len(p) * dt) for p in np.array_split(logs, blocks) if len(p)]
+    err = np.std(np.array(parts), axis=0, ddof=1) / math.sqrt(len(parts)) if len(parts) > 1 else np.full(
+        logs.shape[1], np.nan)
+    return mean, err
+
+
+def _units(system: System, lyap: LyapunovSettings, settings: Settings) -> tuple[float | None, int, int, float, str]:
+    """``(period, steps per interval, intervals, transient time, unit)``, whole periods checked for a forced model."""
+    T = system.forcing_period
+    if T is not None:
+        bad = [f"{name} = {value!r}" for name, value in (("transient", lyap.transient), ("duration", lyap.duration),
+                                                         ("interval", lyap.interval)) if value != round(value)]
+        if bad:
+            raise SettingsError(f"{', '.join(bad)}: for a forced model, transient, duration and interval count "
+                                "forcing periods and must be whole numbers")
+        spi = settings.steps * int(lyap.interval)
+        return T, spi, int(round(lyap.duration / lyap.interval)), lyap.transient * T, "forcing periods"
+    spi = steps_over(lyap.interval, 1.0 / settings.steps)
+    return None, spi, int(round(lyap.duration / lyap.interval)), float(lyap.transient), "model time"
+
+
+def advance(system: System, y, t0: float, t1: float, *, steps: int, settings: Settings) -> np.ndarray:
+    """The state at ``t1`` from ``(t0, y)`` in calls of at most :data:`CHUNK_STEPS` steps."""
+    y = np.asarray(y, dtype=float)
+    if t1 <= t0:
+        return y.copy()
+    calls = max(1, math.ceil(steps / CHUNK_STEPS))
+    edges = np.linspace(t0, t1, calls + 1)
+    per = np.diff(np.linspace(0, steps, calls + 1).round().astype(int))
+    for a, b, k in zip(edges, edges[1:], per):
+        y = flow(system, y, float(a), float(b), steps=max(1, int(k)), settings=settings).y
+    return y
+
+
+def start_state(system: System, y0) -> np.ndarray:
+    """``y0``, or rest (zeros) when ``None``; checked as ``n_state`` finite numbers."""
+    if y0 is None:
+        return np.zeros(system.n_state)
+    try:
+        y = np.array(y0, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ParameterError(f"the start state must be {system.n_state} real numbers, not {y0!r}") from None
+    if y.shape != (system.n_state,) or not np.all(np.isfinite(y)):
+        raise ParameterError(f"the start state must be {system.n_state} finite numbers "
+                             f"({', '.join(system.state_names)}), not {y0!r}")
+    return y
+
+
+def lyapunov(system: System, y0=None, *, settings: Settings = Settings(),
+             lyap: LyapunovSettings = LyapunovSettings()) -> LyapunovResult:
+    """Lyapunov exponents of the attractor reached from ``y0`` (rest when ``None``).
+
+    Parameters
+    ----------
+    system : System
+    y0 : array_like, optional
+        The start state at ``t = 0``.
+    settings : Settings
+        The integrator; ``settings.saltation = False`` drops the saltation
+        matrices from the tangent dynamics (for comparison only).
+    lyap : LyapunovSettings
+
+    Raises
+    ------
+    IntegrationError
+        The trajectory diverged, slid or chattered.
+
+    Examples
+    --------
+    >>> import gearsym
+    >>> s = gearsym.derive("tests/data/ode/linear_oscillator.toml").compile(backend="c")
+    >>> r = lyapunov(s, lyap=LyapunovSettings(transient=0, duration=200, spectrum=True))
+    >>> np.round(r.exponents_per_time, 3).tolist()   # -zeta twice: x'' + 2 zeta x' + x = cos(omega t)
+    [-0.1, -0.1]
+    >>> round(float(r.exponents_per_time.sum()), 9)  # the mean divergence of the flow, -2 zeta
+    -0.2
+    """
+    if not isinstance(lyap, LyapunovSettings):
+        raise SettingsError(f"lyap must be a LyapunovSettings value, not {lyap!r}")
+    if not isinstance(settings, Settings):
+        raise SettingsError(f"settings must be a gearsym Settings value, not {settings!r}")
+    T, spi, count, t_trans, unit = _units(system, lyap, settings)
+    y = start_state(system, y0)
+    dt = (T if T is not None else 1.0) * lyap.interval
+    y = advance(system, y, 0.0, t_trans, steps=max(1, int(round(t_trans / dt * spi))), settings=settings)
+    k = system.n_state if lyap.spectrum else 1
+    logs = np.empty((count, k))
+    t = t_trans
+    with progress_bar(count, enabled=lyap.progress, desc="lyapunov", unit="interval") as bar:
+        if lyap.method == "tangent":
+            Q = np.eye(system.n_state)[:, :k]
+            for i in range(count):
+                t1 = t_trans + (i + 1) * dt
+                out = flow(system, y, t, t1, steps=spi, settings=settings, variational=True)
+                y, t = out.y, t1
+                Q, logs[i] = qr_step(Q, out.monodromy)
+                bar.update()
+        else:
+            d0 = lyap.separation * (1.0 + float(np.linalg.norm(y)))
+            v = np.ones(system.n_state) / math.sqrt(system.n_state)
+            yp = y + d0 * v
+            for i in range(count):
+                t1 = t_trans + (i + 1) * dt
+                a = flow(system, y, t, t1, steps=spi, settings=settings).y
+                b = flow(system, yp, t, t1, steps=spi, settings=settings).y
+                d = float(np.linalg.norm(b - a))
+                logs[i, 0] = math.log(d / d0) if d > 0 else -math.inf
+                y, t = a, t1
+                yp = a + (b - a) * (d0 / d) if d > 0 else a + d0 * v
+                bar.update()
+    mean, err = block_statistics(logs, dt, lyap.blocks)
+    running = np.cumsum(logs, axis=0) / (dt * np.arange(1, count + 1))[:, None]
+    return LyapunovResult(mean, err, None if T is None else mean * T, None if T is None else err * T, lyap.method,
+                          float(lyap.transient), float(count * lyap.interval), float(lyap.interval), unit, T,
+                          lyap.blocks, running, y, bool(settings.saltation) if lyap.method == "tangent" else True,
+                          system.state_names, dict(system.params))
+
+
+__all__ = ["LyapunovResult", "LyapunovSettings", "METHODS", "advance", "block_statistics", "lyapunov", "qr_step",
+           "start_state"]

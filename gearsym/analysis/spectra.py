@@ -1,0 +1,175 @@
+"""Time series and their amplitude spectra: the time history, phase portrait, Poincaré points and FFT.
+
+:func:`timeseries` integrates past a transient and records the state on an
+equal grid over whole forcing periods (:func:`gearsym.engine.simulate.simulate`,
+every crossing located). :func:`amplitude_spectrum` is the single-sided FFT
+amplitude of one coordinate, its mean removed, with a rectangular window:
+over whole periods a period-n motion gives exact lines at multiples of
+``1/n`` of the forcing frequency. The frequency axis is in units of the
+forcing frequency ``1/T`` (the mesh frequency of the built-in gear models),
+or in cycles per unit of model time for an autonomous model.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from gearsym.analysis.lyapunov import advance, start_state
+from gearsym.compile.system import System
+from gearsym.engine.settings import Settings, check_fields
+from gearsym.engine.simulate import Events, simulate, steps_over
+from gearsym.errors import IntegrationError, SettingsError
+
+
+@dataclass(frozen=True)
+class Spectrum:
+    """Single-sided amplitude spectrum of each state.
+
+    Attributes
+    ----------
+    frequency : ndarray
+        Shape ``(m,)``, in ``unit``.
+    amplitude : ndarray
+        Shape ``(n, m)``: ``2 |X_k| / N`` of each state, its mean removed.
+    unit : str
+        ``"forcing frequency"`` or ``"cycles per unit time"``.
+    """
+
+    frequency: np.ndarray
+    amplitude: np.ndarray
+    unit: str
+
+
+def amplitude_spectrum(y, dt: float, *, unit_period: float | None = None) -> Spectrum:
+    """The amplitude spectrum of the rows of ``y`` (one per state) sampled every ``dt``.
+
+    ``unit_period``: express the frequency in units of ``1 / unit_period``
+    (the forcing frequency); ``None`` gives cycles per unit time.
+
+    Examples
+    --------
+    >>> t = np.arange(64) * (2 * np.pi / 16)          # 4 periods of 2 pi, 16 samples each
+    >>> s = amplitude_spectrum(np.cos(3 * t)[None, :] + 0.5 * np.cos(t)[None, :], t[1], unit_period=2 * np.pi)
+    >>> [(float(f), round(float(a), 12)) for f, a in zip(s.frequency, s.amplitude[0]) if a > 1e-9]
+    [(1.0, 0.5), (3.0, 1.0)]
+    """
+    Y = np.atleast_2d(np.asarray(y, dtype=float))
+    N = Y.shape[1]
+    X = np.fft.rfft(Y - Y.mean(axis=1, keepdims=True), axis=1)
+    amp = np.abs(X) * (2.0 / N)
+    if N % 2 == 0:
+        amp[:, -1] /= 2.0   # the Nyquist bin has no mirror
+    f = np.fft.rfftfreq(N, dt)
+    if unit_period is not None:
+        f = f * unit_period
+    return Spectrum(f, amp, "forcing frequency" if unit_period is not None else "cycles per unit time")
+
+
+@dataclass(frozen=True)
+class TimeSeriesSettings:
+    """What :func:`timeseries` records (validated).
+
+    Attributes
+    ----------
+    transient : float
+        Discarded first: forcing periods (whole) for a forced model, model time for an autonomous one.
+    duration : float
+        Recorded: forcing periods (whole) or model time. The spectrum's
+        resolution is ``1 / duration`` of the forcing frequency.
+    samples_per_period : int
+        Output samples per forcing period (per unit time if autonomous); the
+        spectrum reaches half of it.
+    """
+
+    transient: float = 1000.0
+    duration: float = 200.0
+    samples_per_period: int = 128
+
+    def __post_init__(self) -> None:
+        problems: list[str] = []
+        check_fields(problems, {f.name: getattr(self, f.name) for f in fields(self)}, {
+            "duration": ("positive",), "samples_per_period": ("whole", 2, 2**20)})
+        t = self.transient
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not 0 <= t < math.inf:
+            problems.append(f"transient must be a finite number >= 0, not {t!r}")
+        if not problems and self.duration * self.samples_per_period > 2**26:
+            problems.append(f"duration * samples_per_period = {self.duration * self.samples_per_period:g} samples, "
+                            f"more than {2**26}")
+        if problems:
+            raise SettingsError(problems)
+
+
+@dataclass(frozen=True)
+class TimeSeries:
+    """A recorded stretch of the attractor.
+
+    Attributes
+    ----------
+    t : ndarray
+        Times, shape ``(m,)``, from the end of the transient.
+    y : ndarray
+        States, shape ``(n, m)``.
+    poincare : ndarray
+        The samples at forcing phase 0 within the record, shape ``(k, n)`` (empty if autonomous).
+    spectrum : Spectrum
+    events : Events
+        Every switching crossing within the record.
+    period : float or None
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    poincare: np.ndarray
+    spectrum: Spectrum
+    events: Events = field(repr=False)
+    period: float | None
+    state_names: tuple[str, ...] = ()
+    params: dict = field(default_factory=dict)
+
+
+def timeseries(system: System, y0=None, *, settings: Settings = Settings(),
+               ts: TimeSeriesSettings = TimeSeriesSettings()) -> TimeSeries:
+    """Record ``ts.duration`` of the attractor reached from ``y0`` (rest when ``None``) after ``ts.transient``.
+
+    Raises
+    ------
+    IntegrationError
+        The trajectory diverged, slid or chattered.
+
+    Examples
+    --------
+    >>> import gearsym
+    >>> s = gearsym.derive("tests/data/ode/linear_oscillator.toml").compile(backend="c")
+    >>> r = timeseries(s, ts=TimeSeriesSettings(transient=200, duration=10, samples_per_period=32))
+    >>> r.y.shape, r.poincare.shape
+    ((2, 321), (11, 2))
+    >>> float(r.spectrum.frequency[np.argmax(r.spectrum.amplitude[0])])   # the response is at the forcing frequency
+    1.0
+    """
+    if not isinstance(ts, TimeSeriesSettings):
+        raise SettingsError(f"ts must be a TimeSeriesSettings value, not {ts!r}")
+    T = system.forcing_period
+    if T is not None:
+        bad = [f"{k} = {v!r}" for k, v in (("transient", ts.transient), ("duration", ts.duration)) if v != round(v)]
+        if bad:
+            raise SettingsError(f"{', '.join(bad)}: for a forced model these count forcing periods and must be whole "
+                                "numbers")
+    unit = T if T is not None else 1.0
+    y = start_state(system, y0)
+    t0 = ts.transient * unit
+    y = advance(system, y, 0.0, t0, steps=max(1, steps_over(t0, unit / settings.steps)) if t0 else 1,
+                settings=settings)
+    m = int(round(ts.duration * ts.samples_per_period))
+    grid = t0 + (unit / ts.samples_per_period) * np.arange(m + 1)
+    sim = simulate(system, y, (t0, float(grid[-1])), t_eval=grid, settings=settings)
+    if not sim.success:
+        raise IntegrationError(sim.message, status=sim.status)
+    spec = amplitude_spectrum(sim.y[:, :-1], unit / ts.samples_per_period, unit_period=T)
+    strobe = sim.y[:, :: ts.samples_per_period].T.copy() if T is not None else np.empty((0, system.n_state))
+    return TimeSeries(sim.t, sim.y, strobe, spec, sim.events, T, system.state_names, dict(system.params))
+
+
+__all__ = ["Spectrum", "TimeSeries", "TimeSeriesSettings", "amplitude_spectrum", "timeseries"]

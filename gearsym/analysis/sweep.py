@@ -1,0 +1,409 @@
+"""Brute-force bifurcation diagrams: sweep a parameter up and down, label the motion at every point.
+
+At each parameter value the system is integrated for ``transient`` forcing
+periods, then ``record`` stroboscopic samples are taken at forcing phase 0
+(``t = k T``). The samples give the period ``n`` (:mod:`gearsym.analysis.classify`);
+the largest Lyapunov exponent comes from the Floquet multipliers of that
+orbit (``log |mu_max| / (n T)``, from one variational integration over
+``n T``) or, for a point with no period, from ``lyapunov_periods`` periods of
+tangent dynamics with saltation. The label of the point follows.
+
+In the default mode the state carries from point to point: each point
+starts from the final state of the one before, so the up and down sweeps
+follow different attractors where several coexist (hysteresis). A point that
+diverges or fails is labelled with its reason; the sweep goes on from the
+start state. In fixed-start mode every point starts from the same state, and
+the points run through :class:`~gearsym.engine.executor.Executor`.
+"""
+
+from __future__ import annotations
+
+import math
+import pickle
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from gearsym.analysis.classify import ClassifySettings, Motion, classify, detect_period
+from gearsym.analysis.floquet import multipliers
+from gearsym.analysis.lyapunov import CHUNK_STEPS, block_statistics, qr_step, start_state
+from gearsym.analysis.progress import progress_bar
+from gearsym.compile.system import System
+from gearsym.engine.executor import Executor
+from gearsym.engine.integrate import flow
+from gearsym.engine.settings import Settings, check_fields
+from gearsym.errors import IntegrationError, Interrupted, ParameterError, SettingsError, UnforcedModelError
+
+SWEEPS = ("up", "down", "both")
+MAX_POINTS = 10**6
+
+
+@dataclass(frozen=True)
+class SweepSettings:
+    """Per-point work of a bifurcation diagram (validated).
+
+    Attributes
+    ----------
+    transient : int
+        Forcing periods discarded at each point (default 1000; see docs/chaos.md
+        for why fewer than Huang's 20,000 suffice when the state carries).
+    record : int
+        Stroboscopic samples kept per point (default 32; Huang plots 10-20).
+        Periods up to ``record // 2`` can be detected.
+    lyapunov_periods : int
+        Periods of tangent dynamics for the exponent of a point with no period
+        (0: none, and such a point is ``unresolved``).
+    bound : float
+        A state whose largest entry exceeds this in size is ``divergent``.
+    progress : bool
+        A progress bar (points done, rate, ETA) on a terminal.
+    """
+
+    transient: int = 1000
+    record: int = 32
+    lyapunov_periods: int = 1000
+    bound: float = 1e6
+    progress: bool = False
+
+    def __post_init__(self) -> None:
+        problems: list[str] = []
+        check_fields(problems, {f.name: getattr(self, f.name) for f in fields(self)}, {
+            "transient": ("whole", 0, 10**8), "record": ("whole", 2, 10**6), "lyapunov_periods": ("whole", 0, 10**8),
+            "bound": ("positive",), "progress": ("flag",)})
+        if not problems and self.lyapunov_periods and self.lyapunov_periods < 20:
+            problems.append(f"lyapunov_periods = {self.lyapunov_periods}: at least 20 (one per block of the error "
+                            "estimate), or 0 for none")
+        if problems:
+            raise SettingsError(problems)
+
+
+@dataclass(frozen=True)
+class SweepPoint:
+    """One point of a diagram.
+
+    Attributes
+    ----------
+    sweep : str
+        ``"up"``, ``"down"`` or ``"fixed"``.
+    value : float
+        The parameter value.
+    motion : Motion
+        The label, the period ``n`` and why.
+    samples : ndarray
+        The stroboscopic samples at phase 0, shape ``(record, n)`` (empty if it failed).
+    lambda1, lambda1_error : float
+        Largest exponent per unit time and its error (``nan`` error when it
+        comes from the multipliers of a periodic orbit; ``nan`` both when not computed).
+    period : float
+        The forcing period at this value.
+    final_state : ndarray
+        The state the next point starts from (at phase 0).
+    """
+
+    sweep: str
+    value: float
+    motion: Motion
+    samples: np.ndarray = field(repr=False)
+    lambda1: float
+    lambda1_error: float
+    period: float
+    final_state: np.ndarray = field(repr=False)
+
+    @property
+    def label(self) -> str:
+        return self.motion.label
+
+    @property
+    def lambda1_per_period(self) -> float:
+        return self.lambda1 * self.period
+
+
+@dataclass(frozen=True)
+class SweepTable:
+    """A bifurcation diagram: its points in the order they were computed (up sweep, then down sweep)."""
+
+    param: str
+    points: tuple[SweepPoint, ...]
+    state_names: tuple[str, ...]
+    complete: bool = True
+    settings: SweepSettings = SweepSettings()
+
+    def sweep(self, name: str) -> tuple[SweepPoint, ...]:
+        """The points of one sweep (``"up"``, ``"down"`` or ``"fixed"``)."""
+        return tuple(p for p in self.points if p.sweep == name)
+
+    def columns(self) -> list[str]:
+        """The table's columns: one row per stroboscopic sample."""
+        return ["sweep", self.param, "sample", *self.state_names, "label", "period", "lambda1", "lambda1_per_period",
+                "lambda1_error", "reason"]
+
+    def rows(self) -> list[list]:
+        out = []
+        for p in self.points:
+            head = [p.sweep, p.value]
+            tail = [p.motion.label, p.motion.period, p.lambda1, p.lambda1_per_period, p.lambda1_error,
+                    p.motion.reason]
+            if len(p.samples):
+                out += [[*head, k, *[float(v) for v in s], *tail] for k, s in enumerate(p.samples)]
+            else:
+                out.append([*head, None, *[math.nan] * len(self.state_names), *tail])
+        return out
+
+
+def parameter_values(start: float, stop: float, step: float) -> np.ndarray:
+    """``min(start, stop)`` to ``max(start, stop)`` in steps of ``step``, the end included within rounding.
+
+    Examples
+    --------
+    >>> parameter_values(0.5, 0.8, 0.1).round(12).tolist()
+    [0.5, 0.6, 0.7, 0.8]
+    """
+    lo, hi = min(start, stop), max(start, stop)
+    count = int(math.floor((hi - lo) / step * (1 + 1e-12) + 1e-9)) + 1
+    return lo + step * np.arange(count)
+
+
+def _check(system: System, param: str, start, stop, step, sweep) -> np.ndarray:
+    problems = []
+    if param not in system.param_names:
+        problems.append(f"'{param}' is not a parameter of this model (parameters: {', '.join(system.param_names)})")
+    for name, value in (("start", start), ("stop", stop), ("step", step)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            problems.append(f"{name} must be a finite number, not {value!r}")
+    if not problems and not step > 0:
+        problems.append(f"step must be positive, not {step!r}")
+    if not problems and start == stop:
+        problems.append(f"the range must not be empty (start = stop = {start})")
+    if sweep not in SWEEPS:
+        problems.append(f"sweep = {sweep!r} is not one of {', '.join(SWEEPS)}")
+    if problems:
+        raise SettingsError(problems)
+    values = parameter_values(float(start), float(stop), float(step))
+    if len(values) > MAX_POINTS:
+        raise SettingsError(f"the range and step give {len(values)} points, more than {MAX_POINTS}")
+    for end in (values[0], values[-1]):
+        if system.with_params(**{param: float(end)}).forcing_period is None:
+            raise UnforcedModelError(f"{system.name} is autonomous at {param} = {end:g}: a bifurcation diagram "
+                                     "samples the state at forcing phase 0 and needs a forcing period")
+    return values
+
+
+def _run(system: System, y, T: float, periods: int, settings: Settings, bound: float) -> np.ndarray:
+    """The state after ``periods`` forcing periods, in calls of at most :data:`CHUNK_STEPS` steps."""
+    per_call = max(1, CHUNK_STEPS // settings.steps)
+    done = 0
+    while done < periods:
+        k = min(periods, done + per_call)
+        y = flow(system, y, 0.0, (k - done) * T, steps=(k - done) * settings.steps, settings=settings).y
+        done = k
+        if float(np.max(np.abs(y))) > bound:
+            raise _Divergent(f"the state reached {float(np.max(np.abs(y))):.3g} after {done} periods of the "
+                             f"transient, beyond the bound {bound:g}")
+    return y
+
+
+class _Divergent(Exception):
+    pass
+
+
+def _record(system, y, T, count, settings, bound) -> np.ndarray:
+    samples = np.empty((count, system.n_state))
+    for k in range(count):
+        y = flow(system, y, 0.0, T, steps=settings.steps, settings=settings).y
+        if float(np.max(np.abs(y))) > bound:
+            raise _Divergent(f"the state reached {float(np.max(np.abs(y))):.3g} while recording, beyond the "
+                             f"bound {bound:g}")
+        samples[k] = y
+    return samples
+
+
+def _exponent_of_orbit(system, y, n, T, settings) -> float:
+    """``log |mu_max| / (n T)`` from the monodromy over ``n`` periods from ``y`` (a point of the orbit)."""
+    M = flow(system, y, 0.0, n * T, steps=n * settings.steps, settings=settings, variational=True).monodromy
+    return float(math.log(abs(multipliers(M)[0])) / (n * T))
+
+
+def _exponent_by_tangent(system, y, T, periods, settings) -> tuple[float, float, np.ndarray]:
+    Q = np.eye(system.n_state)[:, :1]
+    logs = np.empty((periods, 1))
+    for i in range(periods):
+        out = flow(system, y, 0.0, T, steps=settings.steps, settings=settings, variational=True)
+        y = out.y
+        Q, logs[i] = qr_step(Q, out.monodromy)
+    mean, err = block_statistics(logs, T, 20)
+    return float(mean[0]), float(err[0]), y
+
+
+def sweep_point(system: System, y0, *, sweep: str, value: float, settings: Settings, ss: SweepSettings,
+                cs: ClassifySettings) -> SweepPoint:
+    """Integrate, sample, measure and label one point (``system`` already at ``value``); never raises on failure."""
+    n = system.n_state
+    T = system.forcing_period
+    empty = np.empty((0, n))
+    nan = math.nan
+    if T is None:
+        return SweepPoint(sweep, value, Motion("failed", 0, "no forcing period at this value"), empty, nan, nan, nan,
+                          np.full(n, nan))
+    try:
+        y = _run(system, np.array(y0, dtype=float), T, ss.transient, settings, ss.bound)
+        samples = _record(system, y, T, ss.record, settings, ss.bound)
+        y = samples[-1]
+        k = detect_period(samples, tol=cs.period_tol, max_period=cs.max_period)
+        if k:
+            lam, err = _exponent_of_orbit(system, y, k, T, settings), nan
+        elif ss.lyapunov_periods:
+            lam, err, y = _exponent_by_tangent(system, y, T, ss.lyapunov_periods, settings)
+        else:
+            lam, err = nan, nan
+        motion = classify(samples, lambda1=None if math.isnan(lam) else lam, error=None if math.isnan(err) else err,
+                          cs=cs)
+        return SweepPoint(sweep, value, motion, samples, lam, err, T, y)
+    except _Divergent as why:
+        return SweepPoint(sweep, value, Motion("divergent", 0, str(why)), empty, nan, nan, T, np.full(n, nan))
+    except IntegrationError as err:
+        label = "divergent" if err.status == "diverged" else "failed"
+        return SweepPoint(sweep, value, Motion(label, 0, f"{err.status or 'failed'}: {err}"), empty, nan, nan, T,
+                          np.full(n, nan))
+
+
+@dataclass(frozen=True)
+class _Task:
+    """One fixed-start point, picklable: the system (or a picklable ``source()`` that rebuilds it) and the value."""
+
+    source: object
+    param: str
+    value: float
+    y0: tuple[float, ...]
+    params: tuple[tuple[str, float], ...]
+    settings: Settings
+    ss: SweepSettings
+    cs: ClassifySettings
+
+
+_SYSTEMS: dict = {}
+
+
+def _system_of(source) -> System:
+    if isinstance(source, System):
+        return source
+    if source not in _SYSTEMS:
+        _SYSTEMS[source] = source()
+    return _SYSTEMS[source]
+
+
+def fixed_start_task(task: _Task) -> SweepPoint:
+    """The module-level task of fixed-start mode (run in a worker process by the executor)."""
+    system = _system_of(task.source).with_params(**dict(task.params))
+    try:
+        at = system.with_params(**{task.param: task.value})
+    except ParameterError as err:
+        n = system.n_state
+        return SweepPoint("fixed", task.value, Motion("failed", 0, f"parameter: {err}"), np.empty((0, n)), math.nan,
+                          math.nan, math.nan, np.full(n, math.nan))
+    return sweep_point(at, np.array(task.y0), sweep="fixed", value=task.value, settings=task.settings, ss=task.ss,
+                       cs=task.cs)
+
+
+def _picklable(value) -> bool:
+    try:
+        pickle.dumps(value)
+    except Exception:  # noqa: BLE001 - any failure to pickle means "no"
+        return False
+    return True
+
+
+def bifurcation_diagram(system: System, *, param: str = "omega", start: float, stop: float, step: float,
+                        sweep: str = "up", y0=None, settings: Settings = Settings(), ss: SweepSettings = SweepSettings(),
+                        cs: ClassifySettings = ClassifySettings(), fixed_start: bool = False,
+                        executor: Executor | None = None, source: Callable[[], System] | None = None) -> SweepTable:
+    """Sweep ``param`` over ``[start, stop]`` in steps of ``step`` and label the motion at every value.
+
+    Parameters
+    ----------
+    system : System
+    param, start, stop, step
+        The swept parameter, its range (either order) and step.
+    sweep : {"up", "down", "both"}
+        Increasing values, decreasing values, or both (each sweep starts from ``y0``).
+    y0 : array_like, optional
+        Start state (rest when ``None``); also the restart after a divergent or failed point.
+    settings : Settings
+    ss : SweepSettings
+    cs : ClassifySettings
+    fixed_start : bool
+        Every point from ``y0``, through ``executor`` (``sweep`` is then ignored and
+        each point's sweep is ``"fixed"``).
+    executor : Executor, optional
+        Where fixed-start points run (default: this process).
+    source : callable, optional
+        A picklable zero-argument callable that rebuilds ``system`` in a worker
+        process, for an executor with several workers when ``system`` itself
+        does not pickle.
+
+    Raises
+    ------
+    Interrupted
+        Ctrl-C; ``partial`` holds the :class:`SweepTable` of the points finished.
+
+    Examples
+    --------
+    >>> import gearsym
+    >>> s = gearsym.derive("tests/data/ode/linear_oscillator.toml").compile(backend="c")
+    >>> table = bifurcation_diagram(s, start=0.8, stop=1.0, step=0.1, ss=SweepSettings(transient=300, record=4))
+    >>> [(round(p.value, 6), p.label) for p in table.points]
+    [(0.8, 'period-1'), (0.9, 'period-1'), (1.0, 'period-1')]
+    """
+    for name, value, kind in (("settings", settings, Settings), ("ss", ss, SweepSettings),
+                              ("cs", cs, ClassifySettings)):
+        if not isinstance(value, kind):
+            raise SettingsError(f"{name} must be a {kind.__name__} value, not {value!r}")
+    values = _check(system, param, start, stop, step, sweep)
+    y_start = start_state(system, y0)
+    done: list[SweepPoint] = []
+    if fixed_start:
+        runs = [("fixed", values)]
+    else:
+        runs = [(name, values if name == "up" else values[::-1]) for name in ("up", "down")
+                if sweep in (name, "both")]
+    total = sum(len(v) for _, v in runs)
+
+    def table(complete: bool) -> SweepTable:
+        return SweepTable(param, tuple(done), system.state_names, complete, ss)
+
+    try:
+        with progress_bar(total, enabled=ss.progress, desc=runs[0][0]) as bar:
+            if fixed_start:
+                executor = executor or Executor()
+                carrier = system if executor.workers == 1 or _picklable(system) else source
+                if carrier is None or not _picklable(carrier) and executor.workers > 1:
+                    raise SettingsError("fixed-start mode on several workers needs a System that pickles, or a "
+                                        "picklable source() that rebuilds it")
+                base = tuple(sorted(system.params.items()))
+                tasks = [_Task(carrier, param, float(v), tuple(y_start), base, settings, ss, cs) for v in values]
+                for point in executor.map(fixed_start_task, tasks):
+                    done.append(point)
+                    bar.update()
+            else:
+                for name, vals in runs:
+                    bar.set_description_str(name)
+                    y = y_start.copy()
+                    for v in vals:
+                        try:
+                            at = system.with_params(**{param: float(v)})
+                        except ParameterError as err:
+                            point = SweepPoint(name, float(v), Motion("failed", 0, f"parameter: {err}"),
+                                               np.empty((0, system.n_state)), math.nan, math.nan, math.nan,
+                                               np.full(system.n_state, math.nan))
+                        else:
+                            point = sweep_point(at, y, sweep=name, value=float(v), settings=settings, ss=ss, cs=cs)
+                        done.append(point)
+                        y = point.final_state if np.all(np.isfinite(point.final_state)) else y_start.copy()
+                        bar.update()
+    except KeyboardInterrupt:
+        raise Interrupted(f"interrupted: {len(done)} of {total} points done", partial=table(False)) from None
+    return table(True)
+
+
+__all__ = ["SWEEPS", "SweepPoint", "SweepSettings", "SweepTable", "bifurcation_diagram", "fixed_start_task",
+           "parameter_values", "sweep_point"]

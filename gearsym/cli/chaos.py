@@ -1,0 +1,438 @@
+"""The chaos commands: ``bifurcation``, ``poincare``, ``lyapunov`` and ``timeseries``.
+
+Every number and output path is declared through :mod:`gearsym.cli.validate`
+and checked before the model is derived; names that depend on the model
+(``--coordinate``, ``--section``, ``--y0``) are checked once it is compiled,
+still before anything is integrated. Tables are CSV with a JSON sidecar,
+written atomically; an interrupted sweep saves the points it finished.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass
+
+from gearsym.cli import validate as v
+from gearsym.io import paths
+
+
+# --- rules local to these commands -----------------------------------------------------------------
+
+def _nonnegative(raw) -> float:
+    value = v.number(raw)
+    if value < 0:
+        raise v.Invalid(f"must be a number >= 0, not {v._shown(raw)}")
+    return value
+
+
+def _positive(raw) -> float:
+    value = v.number(raw)
+    if not value > 0:
+        raise v.Invalid(f"must be a positive number, not {v._shown(raw)}")
+    return value
+
+
+def _fraction(raw) -> float:
+    value = v.number(raw)
+    if not 0 < value < 1:
+        raise v.Invalid(f"must be a number in (0, 1), not {v._shown(raw)}")
+    return value
+
+
+def _numbers(raw) -> tuple[float, ...]:
+    """``a,b,c``: comma-separated finite numbers (``--y0``)."""
+    if isinstance(raw, tuple):
+        return raw
+    items = [x.strip() for x in str(raw).split(",")]
+    out, problems = [], []
+    for item in items:
+        try:
+            out.append(v.number(item))
+        except v.Invalid as err:
+            problems.append(f"entry {v._shown(item)} {err.problems[0]}")
+    if problems:
+        raise v.Invalid(*problems)
+    return tuple(out)
+
+
+# --- arguments shared by the four commands ---------------------------------------------------------
+
+def _common(p: argparse.ArgumentParser, *, coordinate: bool = True) -> None:
+    v.option(p, "model", rule=v.model, metavar="MODEL_OR_FILE", help="a built-in model name or a model file path")
+    v.option(p, "--option", rule=v.options, action="append", default=[], metavar="KEY=VALUE",
+             help="override a convention option (repeatable)")
+    v.option(p, "--set", rule=v.assignments, action="append", default=[], metavar="NAME=VALUE",
+             help="set a parameter to a finite number (repeatable)")
+    v.option(p, "--steps", rule=v.whole(1, v.MAX_STEPS), default="1024",
+             help="RK4 steps per forcing period (per unit time if the model is autonomous), default 1024")
+    v.option(p, "--y0", rule=_numbers, default=None, metavar="A,B,...",
+             help="start state, one number per state (default: rest, all zeros)")
+    if coordinate:
+        p.add_argument("--coordinate", default=None, metavar="STATE",
+                       help="the state plotted (default: the first); its phase portrait is against the next state")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _build(args, *, forced: bool, param: str | None = None, ends=()):
+    """The compiled system with ``--set`` applied, and ``--y0``/``--coordinate`` checked against it."""
+    from gearsym.derive.pipeline import derive
+    from gearsym.errors import UsageError
+
+    model = derive(args.model, options=args.option)
+    system = model.compile(backend="c")
+    system = v.configure(system, args.set, param=param, ends=ends) if forced else system.with_params(**args.set)
+    problems = []
+    if args.y0 is not None and len(args.y0) != system.n_state:
+        problems.append(f"--y0 needs {system.n_state} numbers ({', '.join(system.state_names)}), not {len(args.y0)}")
+    coordinate = 0
+    name = getattr(args, "coordinate", None)
+    if name is not None:
+        if name not in system.state_names:
+            problems.append(f"--coordinate {v._shown(name)} is not a state of {model.name} "
+                            f"(states: {', '.join(system.state_names)})")
+        else:
+            coordinate = system.state_names.index(name)
+    if problems:
+        raise UsageError(problems)
+    return model, system, coordinate
+
+
+def _settings(args):
+    from gearsym.engine.settings import Settings
+
+    return Settings(steps=args.steps, **({"saltation": False} if getattr(args, "no_saltation", False) else {}))
+
+
+def _params_text(system, names=("omega",)) -> str:
+    shown = [f"{k} = {system.params[k]:g}" for k in names if k in system.params]
+    return ", ".join(shown)
+
+
+@dataclass(frozen=True)
+class ModelRef:
+    """A picklable recipe for a compiled system: the model name or path, its options and the backend.
+
+    Fixed-start sweeps on several workers rebuild the system from it in each
+    worker process (derivation is cached per process by the sweep).
+    """
+
+    model: str
+    options: tuple[tuple[str, str], ...] = ()
+    backend: str = "c"
+
+    def __call__(self):
+        from gearsym.derive.pipeline import derive
+
+        return derive(self.model, options=dict(self.options) or None).compile(backend=self.backend)
+
+
+# --- bifurcation -----------------------------------------------------------------------------------
+
+def add_bifurcation(sub) -> None:
+    p = sub.add_parser("bifurcation", help="brute-force bifurcation diagram swept up and/or down, with motion labels")
+    _common(p)
+    p.add_argument("--param", default="omega", help="the swept parameter (default omega)")
+    v.option(p, "--range", rule=v.distinct_pair, nargs=2, required=True, metavar=("A", "B"),
+             help="parameter range: two different finite numbers")
+    v.option(p, "--step", rule=_positive, required=True, help="parameter step, a positive number")
+    p.add_argument("--sweep", choices=("up", "down", "both"), default=None,
+                   help="sweep direction(s) (default up); the state carries from point to point")
+    v.option(p, "--transient", rule=v.whole(0, 10**8), default="1000",
+             help="forcing periods discarded at each point (default 1000)")
+    v.option(p, "--record", rule=v.whole(2, 10**6), default="32",
+             help="stroboscopic samples kept per point (default 32)")
+    v.option(p, "--lyapunov-periods", rule=v.whole(0, 10**8), default="1000",
+             help="periods of tangent dynamics for a point with no period (default 1000; 0: none)")
+    v.option(p, "--max-period", rule=v.whole(1, 10**4), default="16", help="largest period n looked for (default 16)")
+    v.option(p, "--period-tol", rule=_fraction, default="1e-6",
+             help="relative tolerance of a repeat of the Poincaré points (default 1e-6)")
+    p.add_argument("--fixed-start", action="store_true",
+                   help="every point from the same start state (--y0 or rest), run in parallel with --workers")
+    v.option(p, "--workers", rule=v.whole(1, 256), default=None, help="worker processes of --fixed-start (default 1)")
+    v.option(p, "--out", rule=v.output_file(paths.CSV, sidecar=True), default=None,
+             help="CSV file for the table, one row per sample (its metadata goes to X.json)")
+    v.option(p, "--plot", rule=v.output_file(paths.PLOT), default=None, help="figure file (.png, .svg or .pdf)")
+    v.cross(p, _bifurcation_cross, needs=("step", "range", "record", "max_period", "workers"))
+    p.set_defaults(run=run_bifurcation)
+
+
+def _bifurcation_cross(a) -> list[str]:
+    problems = []
+    if a.fixed_start and a.sweep is not None:
+        problems.append("--sweep has no meaning with --fixed-start (every point starts from the same state)")
+    if a.workers is not None and not a.fixed_start:
+        problems.append("--workers needs --fixed-start (in a sweep each point starts from the one before)")
+    if a.max_period > a.record // 2:
+        problems.append(f"--max-period {a.max_period} needs --record of at least {2 * a.max_period} "
+                        f"(each repeat is seen twice), not {a.record}")
+    span = abs(a.range[1] - a.range[0])
+    if a.step > span:
+        problems.append(f"--step {a.step:g} is larger than the range {span:g}")
+    elif span / a.step > 10**6:
+        problems.append(f"--range and --step give {span / a.step:.3g} points, more than 1e6")
+    return problems
+
+
+def run_bifurcation(args) -> int:
+    from gearsym.analysis.classify import ClassifySettings
+    from gearsym.analysis.sweep import SweepSettings, bifurcation_diagram
+    from gearsym.cli.results import DeferredSignals, model_meta, settings_dict
+    from gearsym.engine.executor import Executor
+    from gearsym.errors import Interrupted
+
+    model, system, coordinate = _build(args, forced=True, param=args.param, ends=args.range)
+    settings = _settings(args)
+    ss = SweepSettings(transient=args.transient, record=args.record, lyapunov_periods=args.lyapunov_periods,
+                       progress=not args.quiet)
+    cs = ClassifySettings(period_tol=args.period_tol, max_period=args.max_period)
+    sweep = args.sweep or "up"
+    executor = Executor(workers=args.workers or 1)
+    source = ModelRef(args.model, tuple(sorted((args.option or {}).items())), system.backend)
+    interrupted = None
+    try:
+        table = bifurcation_diagram(system, param=args.param, start=args.range[0], stop=args.range[1],
+                                    step=args.step, sweep=sweep, y0=args.y0, settings=settings, ss=ss, cs=cs,
+                                    fixed_start=args.fixed_start, executor=executor, source=source)
+    except Interrupted as err:
+        interrupted, table = err, err.partial
+    with DeferredSignals() as deferred:
+        _summarise_sweep(table)
+        meta = model_meta(model, args.argv, args.option) | {
+            "kind": "bifurcation diagram", "param": args.param, "range": list(args.range), "step": args.step,
+            "sweep": "fixed" if args.fixed_start else sweep, "params": system.params, "settings": settings.as_dict(),
+            "sweep_settings": settings_dict(ss), "classify": settings_dict(cs),
+            "section": "forcing phase 0 (t = k T)", "complete": interrupted is None}
+        written = _save_sweep(table, args, meta, coordinate, model.title) if table.points else []
+    return _finish(interrupted, written, f"{len(table.points)} points", deferred)
+
+
+def _save_sweep(table, args, meta, coordinate, title) -> list:
+    from gearsym.io.tables import write_table
+
+    written = []
+    if args.out is not None:
+        written += list(write_table(args.out, table.columns(), table.rows(), meta))
+    if args.plot is not None:
+        from gearsym.plot.bifurcation import plot_bifurcation
+
+        written.append(plot_bifurcation(table, args.plot, coordinate=coordinate, title=title))
+    return written
+
+
+def _summarise_sweep(table) -> None:
+    """One line per run of equal labels, per sweep: ``up: period-1 on [0.5, 0.81]; period-2 on [0.82, 1] ...``."""
+    for name in ("up", "down", "fixed"):
+        pts = table.sweep(name)
+        if not pts:
+            continue
+        runs: list[list] = []
+        for p in pts:
+            if runs and runs[-1][0] == p.label:
+                runs[-1][2] = p.value
+            else:
+                runs.append([p.label, p.value, p.value])
+        parts = [f"{label} at {a:.6g}" if a == b else f"{label} on [{min(a, b):.6g}, {max(a, b):.6g}]"
+                 for label, a, b in runs]
+        print(f"{name}: " + "; ".join(parts))
+
+
+def _finish(interrupted, written, what: str, deferred) -> int:
+    if interrupted is not None:
+        where = f"saved to {', '.join(str(p) for p in written)}" if written else "nothing saved (no --out or --plot)"
+        print(f"gearsym: interrupted after {what}; {where}", file=sys.stderr)
+        return interrupted.exit_code
+    for path in written:
+        print(f"wrote {path}", file=sys.stderr)
+    if deferred.received:
+        raise KeyboardInterrupt
+    return 0
+
+
+# --- poincare --------------------------------------------------------------------------------------
+
+def add_poincare(sub) -> None:
+    p = sub.add_parser("poincare", help="Poincaré map (stroboscopic, switching surface or hyperplane) with lambda1")
+    _common(p)
+    v.option(p, "--points", rule=v.whole(1, 10**7), default="500", help="section points (default 500)")
+    v.option(p, "--transient", rule=_nonnegative, default="1000",
+             help="discarded first: forcing periods (whole), or model time if autonomous (default 1000)")
+    p.add_argument("--section", default="phase", metavar="SECTION",
+                   help="phase (default, forcing phase 0), phase:RAD, surface:NAME[:+|:-] (a switching surface), "
+                        "or plane:STATE=VALUE[:+|:-|:both]")
+    v.option(p, "--interval", rule=_positive, default="1",
+             help="integration and renormalisation interval of an autonomous model, model time (default 1)")
+    v.option(p, "--max-duration", rule=_positive, default="100000",
+             help="give up after this many periods (model time) without enough crossings (default 100000)")
+    p.add_argument("--no-lyapunov", action="store_true", help="skip the largest exponent")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    v.option(p, "--out", rule=v.output_file(paths.CSV, sidecar=True), default=None, help="CSV file of the points")
+    v.option(p, "--plot", rule=v.output_file(paths.PLOT), default=None, help="figure file (.png, .svg or .pdf)")
+    p.set_defaults(run=run_poincare)
+
+
+def run_poincare(args) -> int:
+    from gearsym.analysis.poincare import PoincareSettings, parse_section, poincare
+    from gearsym.cli.results import DeferredSignals, model_meta
+    from gearsym.io.tables import dumps, write_table
+    from gearsym.plot.poincare import exponent_text
+
+    model, system, coordinate = _build(args, forced=False)
+    section = parse_section(args.section, state_names=system.state_names, surfaces=system.switching_names)
+    ps = PoincareSettings(points=args.points, transient=args.transient, lyapunov=not args.no_lyapunov,
+                          interval=args.interval, max_duration=args.max_duration, progress=not args.quiet)
+    settings = _settings(args)
+    result = poincare(system, args.y0, section=section, settings=settings, ps=ps)
+    with DeferredSignals() as deferred:
+        summary = result.as_dict() | {"model": model.name, "hash": model.model_hash}
+        if args.json:
+            print(dumps(summary))
+        else:
+            print(f"{model.name}: {len(result.points)} points on the section {section}"
+                  + ("" if result.complete else f" (fewer than {args.points} within --max-duration)"))
+            if result.motion is not None:
+                print(f"motion: {result.motion.label} ({result.motion.reason})")
+            if result.lyapunov is not None:
+                print(exponent_text(result.lyapunov).replace("$\\lambda_1$", "lambda1"))
+        written = []
+        meta = model_meta(model, args.argv, args.option) | {"kind": "poincare map", "params": system.params,
+                                                            "settings": settings.as_dict()} | result.as_dict()
+        if args.out is not None:
+            rows = [[k, float(t), *[float(x) for x in y]] for k, (t, y) in enumerate(zip(result.times, result.points))]
+            written += list(write_table(args.out, ["point", "t", *system.state_names], rows, meta))
+        if args.plot is not None:
+            from gearsym.plot.poincare import plot_poincare
+
+            written.append(plot_poincare(result, args.plot, coordinate=coordinate, title=model.title,
+                                         subtitle=_params_text(system)))
+    code = _finish(None, written, "", deferred)
+    if not result.complete:
+        print(f"gearsym: error: only {len(result.points)} of {args.points} section points within "
+              f"--max-duration {args.max_duration:g}", file=sys.stderr)
+        return 3
+    return code
+
+
+# --- lyapunov --------------------------------------------------------------------------------------
+
+def add_lyapunov(sub) -> None:
+    p = sub.add_parser("lyapunov", help="Lyapunov exponents: tangent dynamics with saltation and QR, or two trajectories")
+    _common(p, coordinate=False)
+    p.add_argument("--spectrum", action="store_true", help="all exponents (default: the largest)")
+    v.option(p, "--transient", rule=_nonnegative, default="1000",
+             help="discarded first: forcing periods (whole), or model time if autonomous (default 1000)")
+    v.option(p, "--duration", rule=_positive, default="5000",
+             help="averaged over: forcing periods (whole), or model time if autonomous (default 5000)")
+    v.option(p, "--interval", rule=_positive, default="1",
+             help="renormalisation interval: forcing periods (whole), or model time if autonomous (default 1)")
+    p.add_argument("--method", choices=("tangent", "two-trajectory"), default="tangent",
+                   help="tangent dynamics with saltation (default), or the two-trajectory cross-check")
+    v.option(p, "--blocks", rule=v.whole(2, 10**6), default="20", help="blocks of the error estimate (default 20)")
+    v.option(p, "--separation", rule=_fraction, default="1e-8",
+             help="relative start distance of the two-trajectory method (default 1e-8)")
+    p.add_argument("--no-saltation", action="store_true",
+                   help="drop the saltation matrices from the tangent dynamics (to see what they change)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(run=run_lyapunov)
+
+
+def run_lyapunov(args) -> int:
+    from gearsym.analysis.lyapunov import LyapunovSettings, lyapunov
+    from gearsym.io.tables import dumps
+
+    lyap = LyapunovSettings(transient=args.transient, duration=args.duration, interval=args.interval,
+                            spectrum=args.spectrum, method=args.method, blocks=args.blocks,
+                            separation=args.separation, progress=not args.quiet)
+    model, system, _ = _build(args, forced=False)
+    result = lyapunov(system, args.y0, settings=_settings(args), lyap=lyap)
+    if args.json:
+        print(dumps(result.as_dict() | {"model": model.name, "hash": model.model_hash}))
+        return 0
+    print(f"{model.name}: {args.method} method, transient {result.transient:g}, duration {result.duration:g} "
+          f"({result.unit}), renormalised every {result.interval:g}"
+          + ("" if result.saltation else ", WITHOUT saltation"))
+    for k, (lam, err) in enumerate(zip(result.exponents_per_time, result.error), start=1):
+        line = f"lambda{k} = {lam:.6g} +- {err:.2g} per unit time"
+        if result.exponents_per_period is not None:
+            line += (f" = {result.exponents_per_period[k - 1]:.6g} +- {result.error_per_period[k - 1]:.2g} "
+                     "per forcing period")
+        print(line)
+    if args.spectrum:
+        print(f"sum = {float(sum(result.exponents_per_time)):.10g} per unit time")
+    return 0
+
+
+# --- timeseries ------------------------------------------------------------------------------------
+
+def add_timeseries(sub) -> None:
+    p = sub.add_parser("timeseries", help="time history, phase portrait, Poincaré points and FFT spectrum")
+    _common(p)
+    v.option(p, "--transient", rule=_nonnegative, default="1000",
+             help="discarded first: forcing periods (whole), or model time if autonomous (default 1000)")
+    v.option(p, "--duration", rule=_positive, default="200",
+             help="recorded: forcing periods (whole), or model time if autonomous (default 200)")
+    v.option(p, "--samples-per-period", rule=v.whole(2, 2**20), default="128",
+             help="output samples per forcing period, per unit time if autonomous (default 128)")
+    v.option(p, "--window", rule=_positive, default="20",
+             help="periods (model time) shown in the time-history panel (default 20)")
+    v.option(p, "--max-frequency", rule=_positive, default="5",
+             help="upper limit of the spectrum panel, in forcing frequencies (default 5)")
+    v.option(p, "--out", rule=v.output_file(paths.CSV, sidecar=True), default=None,
+             help="CSV file of the time history (t and every state)")
+    v.option(p, "--spectrum-out", rule=v.output_file(paths.CSV, sidecar=True), default=None,
+             help="CSV file of the amplitude spectrum (frequency and every state)")
+    v.option(p, "--plot", rule=v.output_file(paths.PLOT), default=None, help="figure file (.png, .svg or .pdf)")
+    p.set_defaults(run=run_timeseries)
+
+
+def run_timeseries(args) -> int:
+    from gearsym.analysis.spectra import TimeSeriesSettings, timeseries
+    from gearsym.cli.results import DeferredSignals, model_meta
+    from gearsym.io.tables import write_table
+
+    ts = TimeSeriesSettings(transient=args.transient, duration=args.duration,
+                            samples_per_period=args.samples_per_period)
+    model, system, coordinate = _build(args, forced=False)
+    settings = _settings(args)
+    series = timeseries(system, args.y0, settings=settings, ts=ts)
+    with DeferredSignals() as deferred:
+        spec = series.spectrum
+        name = system.state_names[coordinate]
+        peaks = sorted(range(1, len(spec.frequency)), key=lambda k: -spec.amplitude[coordinate, k])[:5]
+        print(f"{model.name}: {len(series.t)} samples over {args.duration:g} "
+              f"{'forcing periods' if series.period else 'time units'}, {len(series.events)} switching crossings, "
+              f"{len(series.poincare)} Poincaré points")
+        print(f"largest spectral lines of {name} ({spec.unit}): "
+              + ", ".join(f"{spec.frequency[k]:.4g} ({spec.amplitude[coordinate, k]:.4g})" for k in sorted(peaks)))
+        meta = model_meta(model, args.argv, args.option) | {
+            "kind": "time series", "params": system.params, "settings": settings.as_dict(),
+            "transient": args.transient, "duration": args.duration, "samples_per_period": args.samples_per_period,
+            "period": series.period}
+        written = []
+        if args.out is not None:
+            rows = [[float(t), *[float(x) for x in y]] for t, y in zip(series.t, series.y.T)]
+            written += list(write_table(args.out, ["t", *system.state_names], rows, meta))
+        if args.spectrum_out is not None:
+            rows = [[float(f), *[float(a) for a in amp]] for f, amp in zip(spec.frequency, spec.amplitude.T)]
+            written += list(write_table(args.spectrum_out, ["frequency", *system.state_names], rows,
+                                        meta | {"kind": "amplitude spectrum", "frequency_unit": spec.unit,
+                                                "mean_removed": True, "window": "rectangular"}))
+        if args.plot is not None:
+            from gearsym.plot.timeseries import plot_timeseries
+
+            title = f"{model.title}: {_params_text(system)}" if _params_text(system) else model.title
+            written.append(plot_timeseries(series, args.plot, coordinate=coordinate, title=title,
+                                           window=args.window, max_frequency=args.max_frequency))
+    return _finish(None, written, "", deferred)
+
+
+COMMANDS = (add_bifurcation, add_poincare, add_lyapunov, add_timeseries)
+
+
+def add_chaos(sub) -> None:
+    """Register the four chaos commands (one entry of :data:`gearsym.cli.commands.REGISTRY`)."""
+    for add in COMMANDS:
+        add(sub)
+
+
+__all__ = ["ModelRef", "add_chaos"]

@@ -1,0 +1,289 @@
+"""A ``solve_ivp``-like simulation on the located-event integrators.
+
+:func:`simulate` integrates a compiled system over ``t_span`` with the
+integrators of :mod:`gearsym.engine.integrate` (every switching crossing
+located, stepped to and switched exactly) and returns the states on a time
+grid together with the log of every crossing, like
+``scipy.integrate.solve_ivp`` returns ``t``, ``y`` and ``t_events``.
+
+The step size is ``forcing period / settings.steps``. An autonomous model has
+no forcing period; then ``settings.steps`` counts steps per unit of model
+time. ``max_step`` sets the step size directly. Long spans are integrated in
+chunks (one C call each), so Ctrl-C is seen between chunks.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from numbers import Real
+
+import numpy as np
+
+from gearsym.compile.system import System
+from gearsym.engine.integrate import flow
+from gearsym.engine.settings import Settings
+from gearsym.errors import IntegrationError, ParameterError, SettingsError
+
+CHUNK_STEPS = 2**17  # steps per integrator call: ~128 forcing periods at the default 1024 steps
+MAX_OUTPUT = 2**24     # output points without t_eval
+UNIFORM_TOL = 1e-12  # relative deviation from an equal grid under which t_eval counts as one
+
+
+@dataclass(frozen=True)
+class Events:
+    """Every switching crossing of a simulation, in time order.
+
+    Attributes
+    ----------
+    t : ndarray
+        Crossing times, shape ``(k,)``.
+    surface : ndarray of int
+        Index of the surface crossed (into ``names``).
+    direction : ndarray of int
+        +1 where ``h`` went from negative to positive (the new side), -1 the other way.
+    y : ndarray
+        The state at each crossing, shape ``(k, n)``.
+    names : tuple of str
+        The switching surfaces' names.
+    """
+
+    t: np.ndarray
+    surface: np.ndarray
+    direction: np.ndarray
+    y: np.ndarray
+    names: tuple[str, ...] = ()
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def of(self, surface: str | int, direction: int = 0) -> "Events":
+        """The crossings of one surface (name or index), of one direction if ``direction`` is +1 or -1."""
+        k = self.names.index(surface) if isinstance(surface, str) else int(surface)
+        keep = self.surface == k
+        if direction:
+            keep &= self.direction == direction
+        return Events(self.t[keep], self.surface[keep], self.direction[keep], self.y[keep], self.names)
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """The result of :func:`simulate`.
+
+    Attributes
+    ----------
+    t : ndarray
+        Output times, shape ``(m,)``.
+    y : ndarray
+        States, shape ``(n, m)`` (as ``solve_ivp``).
+    events : Events
+        Every crossing between ``t_span[0]`` and the last output time.
+    status : str
+        ``"ok"``, or the reason the integration stopped (``"diverged"``,
+        ``"sliding"``, ``"chattering"``, ...); ``t`` and ``y`` then end at the
+        last output time reached.
+    message : str
+        One line on how the integration ended.
+    state_names : tuple of str
+    step : float
+        The largest step size used.
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    events: Events
+    status: str
+    message: str
+    state_names: tuple[str, ...] = ()
+    step: float = field(default=math.nan)
+
+    @property
+    def success(self) -> bool:
+        return self.status == "ok"
+
+
+def step_size(system: System, settings: Settings, max_step: float | None = None) -> float:
+    """The step size: ``max_step``, or ``forcing period / settings.steps`` (``1 / settings.steps`` if autonomous)."""
+    if max_step is not None:
+        if isinstance(max_step, bool) or not isinstance(max_step, Real) or not 0 < max_step < math.inf:
+            raise SettingsError(f"max_step must be a positive finite number, not {max_step!r}")
+        return float(max_step)
+    T = system.forcing_period
+    return (T if T is not None else 1.0) / settings.steps
+
+
+def steps_over(span: float, h: float) -> int:
+    """Whole steps of at most ``h`` over ``span`` (at least one)."""
+    return max(1, int(math.ceil(span / h * (1 - 1e-12))))
+
+
+class _Log:
+    """Gathers the crossings of successive calls."""
+
+    def __init__(self, n: int):
+        self.rows: list[np.ndarray] = []
+        self.n = n
+
+    def add(self, log: np.ndarray | None) -> None:
+        if log is not None and len(log):
+            self.rows.append(log)
+
+    def events(self, names: tuple[str, ...]) -> Events:
+        rows = np.vstack(self.rows) if self.rows else np.empty((0, 3 + self.n))
+        return Events(rows[:, 0].copy(), rows[:, 1].astype(int), rows[:, 2].astype(int), rows[:, 3:].copy(), names)
+
+
+def logged_flow(system: System, y, t0: float, t1: float, *, steps: int, settings: Settings, record: bool = False,
+                variational: bool = False):
+    """:func:`~gearsym.engine.integrate.flow` with every crossing in ``event_log`` (none dropped)."""
+    cap = max(64, steps // 4)
+    while True:
+        out = flow(system, y, t0, t1, steps=steps, settings=settings, record=record, variational=variational,
+                   log_events=cap)
+        if out.events <= cap:
+            return out
+        cap = out.events   # the run is deterministic: the same crossings again, all of them kept
+
+
+def _times(t_span, t_eval) -> tuple[float, float, np.ndarray | None]:
+    problems = []
+    try:
+        t0, t1 = (float(v) for v in t_span)
+    except (TypeError, ValueError):
+        raise ParameterError(f"t_span must be two finite numbers (t0, t1), not {t_span!r}") from None
+    if not (math.isfinite(t0) and math.isfinite(t1)):
+        problems.append(f"t_span must be two finite numbers, not {t_span!r}")
+    elif not t1 > t0:
+        problems.append(f"t_span must run forward (t1 > t0), not {t_span!r}")
+    te = None
+    if t_eval is not None and not problems:
+        try:
+            te = np.array(t_eval, dtype=float).ravel()
+        except (TypeError, ValueError):
+            te = None
+        if te is None or te.size == 0 or not np.all(np.isfinite(te)):
+            problems.append("t_eval must be a non-empty sequence of finite numbers")
+        elif np.any(np.diff(te) < 0):
+            problems.append("t_eval must be sorted in increasing order")
+        elif te[0] < t0 or te[-1] > t1:
+            problems.append(f"t_eval must lie within t_span [{t0:g}, {t1:g}], "
+                            f"not [{te[0]:g}, {te[-1]:g}]")
+    if problems:
+        raise ParameterError(problems)
+    return t0, t1, te
+
+
+def _uniform(te: np.ndarray, t0: float) -> bool:
+    """``t_eval`` starts at ``t0`` and is an equal grid (within rounding)."""
+    if len(te) < 2 or te[0] != t0 or not te[1] > te[0]:
+        return False
+    even = np.linspace(te[0], te[-1], len(te))
+    return bool(np.max(np.abs(te - even)) <= UNIFORM_TOL * max(abs(te[0]), abs(te[-1]), te[-1] - te[0]))
+
+
+def simulate(system: System, y0, t_span, *, t_eval=None, settings: Settings = Settings(),
+             max_step: float | None = None) -> Simulation:
+    """Integrate ``system`` from ``y0`` over ``t_span`` with every switching crossing located.
+
+    Parameters
+    ----------
+    system : System
+    y0 : array_like
+        The state at ``t_span[0]``.
+    t_span : (float, float)
+        Start and end time, ``t1 > t0``.
+    t_eval : array_like, optional
+        Sorted times within ``t_span`` to return the state at. Without it, the
+        states at every step of the grid ``t0 + k h`` (and at ``t1``) are returned.
+    settings : Settings
+        The integrator: RK4 with ``settings.steps`` steps per forcing period,
+        or Dormand-Prince 5(4) with ``rtol``/``atol``.
+    max_step : float, optional
+        The step size (RK4; for ``dp45`` the spacing of the output grid).
+
+    Returns
+    -------
+    Simulation
+        ``.t``, ``.y`` (shape ``(n, len(t))``), ``.events``, ``.status``.
+
+    Raises
+    ------
+    ParameterError
+        A bad start state, ``t_span`` or ``t_eval``.
+    SettingsError
+        Bad settings or ``max_step``.
+
+    Examples
+    --------
+    >>> import gearsym
+    >>> s = gearsym.derive("tests/data/ode/gate_oscillator.toml").compile(backend="c")
+    >>> sol = simulate(s, [0.5, 0.0], (0.0, 10.0), t_eval=[0.0, 5.0, 10.0])
+    >>> sol.y.shape, sol.status
+    ((2, 3), 'ok')
+    >>> set(sol.events.direction) <= {-1, 1}
+    True
+    """
+    if not isinstance(settings, Settings):
+        raise SettingsError(f"settings must be a gearsym Settings value, not {settings!r}")
+    t0, t1, te = _times(t_span, t_eval)
+    h = step_size(system, settings, max_step)
+    if te is None and (t1 - t0) / h > MAX_OUTPUT:
+        raise SettingsError(f"t_span {t1 - t0:g} at step {h:g} gives more than {MAX_OUTPUT} output points; "
+                            "pass t_eval (the integration itself may be as long as needed)")
+    y = np.array(y0, dtype=float) if not isinstance(y0, (str, bytes)) else y0
+    try:
+        flow(system, y, t0, t0 + h, steps=1, settings=settings)  # checks y0 before anything long
+    except IntegrationError:
+        pass   # reported by the run itself, with the status
+    log = _Log(system.n_state)
+    if te is None:
+        return _run_grid(system, y, np.linspace(t0, t1, steps_over(t1 - t0, h) + 1), log, settings)
+    if _uniform(te, t0):
+        return _run_grid(system, y, te, log, settings, sub=steps_over(te[1] - te[0], h))
+    return _run_points(system, y, t0, te, log, settings, h)
+
+
+def _run_grid(system, y, grid, log, settings, *, sub: int = 1) -> Simulation:
+    """States at the equal ``grid``, each interval cut into ``sub`` steps, a chunk of intervals per call."""
+    ys = np.empty((len(grid), system.n_state))
+    ys[0] = y
+    done = 0   # index of the last grid point reached
+    per_call = max(1, CHUNK_STEPS // sub)
+    status, message = "ok", "the integration reached the end of t_span"
+    try:
+        while done < len(grid) - 1:
+            k = min(len(grid) - 1, done + per_call)
+            out = logged_flow(system, ys[done], float(grid[done]), float(grid[k]), steps=(k - done) * sub,
+                              settings=settings, record=True)
+            ys[done + 1: k + 1] = out.samples[sub::sub]
+            ys[k] = out.y
+            log.add(out.event_log)
+            done = k
+    except IntegrationError as err:
+        status, message = err.status or "failed", str(err)
+    step = float(grid[1] - grid[0]) / sub
+    return Simulation(grid[: done + 1].copy(), ys[: done + 1].T.copy(), log.events(system.switching_names), status,
+                      message, system.state_names, step)
+
+
+def _run_points(system, y, t0, te, log, settings, h) -> Simulation:
+    """States at arbitrary sorted times, one integrator call per interval."""
+    ys = np.empty((len(te), system.n_state))
+    t, state = t0, np.array(y, dtype=float)
+    done = 0
+    status, message = "ok", "the integration reached the end of t_span"
+    try:
+        for k, tk in enumerate(te):
+            if tk > t:
+                out = logged_flow(system, state, t, float(tk), steps=steps_over(tk - t, h), settings=settings)
+                state, t = out.y, float(tk)
+                log.add(out.event_log)
+            ys[k] = state
+            done = k + 1
+    except IntegrationError as err:
+        status, message = err.status or "failed", str(err)
+    return Simulation(te[:done].copy(), ys[:done].T.copy(), log.events(system.switching_names), status, message,
+                      system.state_names, h)
+
+
+__all__ = ["Events", "Simulation", "simulate", "step_size", "steps_over", "logged_flow"]

@@ -1,0 +1,60 @@
+"""Bifurcation diagrams: the stroboscopic samples against the parameter, the up and down sweeps in two colours.
+
+A second panel below shows the largest Lyapunov exponent per forcing period
+of every point, so the chaotic bands (positive) stand out from the periodic
+windows. Divergent and failed points are marked along the bottom edge.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from gearsym.plot.figures import paper_style, plt, save, text
+
+if TYPE_CHECKING:  # pragma: no cover
+    from gearsym.analysis.sweep import SweepTable
+
+COLOURS = {"up": "black", "down": "tab:red", "fixed": "black"}
+NAMES = {"up": "sweep up", "down": "sweep down", "fixed": "fixed start"}
+
+
+def plot_bifurcation(table: SweepTable, path: str | Path, *, coordinate: int = 0, title: str = "",
+                     lyapunov_panel: bool = True) -> Path:
+    """Draw ``table`` (state ``coordinate`` of the samples against the parameter) and save it to ``path``."""
+    sweeps = [s for s in ("up", "down", "fixed") if table.sweep(s)]
+    with paper_style():
+        if lyapunov_panel:
+            fig, (ax, bx) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True, gridspec_kw={"height_ratios": [3, 1]})
+        else:
+            fig, ax = plt.subplots(figsize=(7, 4))
+            bx = None
+        for name in sweeps:
+            pts = table.sweep(name)
+            xs = [p.value for p in pts for _ in p.samples]
+            ys = [float(s[coordinate]) for p in pts for s in p.samples]
+            size = 1.0 if name != "down" else 0.6
+            ax.plot(xs, ys, ls="", marker="o", ms=size, color=COLOURS[name], alpha=0.8 if len(sweeps) > 1 else 1,
+                    label=NAMES[name], rasterized=True)
+            bad = [p.value for p in pts if p.label in ("divergent", "failed")]
+            if bad:
+                ax.plot(bad, [0.0] * len(bad), "x", color=COLOURS[name], ms=3, transform=ax.get_xaxis_transform(),
+                        clip_on=False, label=f"divergent or failed ({NAMES[name]})")
+            if bx is not None:
+                lam = np.array([p.lambda1_per_period for p in pts])
+                bx.plot([p.value for p in pts], lam, "-", color=COLOURS[name], lw=0.7)
+        if bx is not None:
+            bx.axhline(0.0, color="grey", lw=0.5)
+            bx.set_ylabel(r"$\lambda_1$ per period")
+            bx.set_xlabel(table.param)
+        else:
+            ax.set_xlabel(table.param)
+        ax.set_ylabel(f"{table.state_names[coordinate]} at phase 0")
+        if len(sweeps) > 1 or any(p.label in ("divergent", "failed") for p in table.points):
+            ax.legend(loc="best", markerscale=6, frameon=False)
+        if title:
+            ax.set_title(text(title))
+        fig.tight_layout()
+        return save(fig, path)
