@@ -35,7 +35,7 @@ from gearsym.analysis.progress import progress_bar
 from gearsym.compile.system import System
 from gearsym.engine.integrate import flow
 from gearsym.engine.settings import Settings, check_fields
-from gearsym.engine.simulate import steps_over
+from gearsym.engine.simulate import periodic_flow, steps_over
 from gearsym.errors import ParameterError, SettingsError
 
 METHODS = ("tangent", "two-trajectory")
@@ -197,6 +197,21 @@ def qr_step(Q: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return Qn * np.where(d < 0, -1.0, 1.0), logs
 
 
+def initial_vectors(n: int, k: int) -> np.ndarray:
+    """``k`` orthonormal tangent vectors, the first along ``(1, ..., 1)/sqrt(n)``: the direction the two-trajectory
+    method perturbs along too, so the two methods can be compared on the same trajectory.
+
+    Examples
+    --------
+    >>> np.round(initial_vectors(2, 2), 6).tolist()
+    [[0.707107, -0.707107], [0.707107, 0.707107]]
+    """
+    A = np.eye(n)
+    A[:, 0] = 1.0 / math.sqrt(n)
+    Q, R = np.linalg.qr(A)
+    return (Q * np.where(np.diag(R) < 0, -1.0, 1.0))[:, :k]
+
+
 def block_statistics(logs: np.ndarray, dt: float, blocks: int) -> tuple[np.ndarray, np.ndarray]:
     """Mean exponent per unit time of ``logs`` (one row per interval of ``dt``) and its standard error over blocks.
 
@@ -230,10 +245,16 @@ def _units(system: System, lyap: LyapunovSettings, settings: Settings) -> tuple[
 
 
 def advance(system: System, y, t0: float, t1: float, *, steps: int, settings: Settings) -> np.ndarray:
-    """The state at ``t1`` from ``(t0, y)`` in calls of at most :data:`CHUNK_STEPS` steps."""
+    """The state at ``t1`` from ``(t0, y)``: one call per forcing period for a forced model
+    (:func:`~gearsym.engine.simulate.periodic_flow`), calls of at most :data:`CHUNK_STEPS` steps otherwise.
+
+    Ctrl-C is seen between calls.
+    """
     y = np.asarray(y, dtype=float)
     if t1 <= t0:
         return y.copy()
+    if system.forcing_period is not None:
+        return periodic_flow(system, y, t0, t1, steps=steps, settings=settings)[0]
     calls = max(1, math.ceil(steps / CHUNK_STEPS))
     edges = np.linspace(t0, t1, calls + 1)
     per = np.diff(np.linspace(0, steps, calls + 1).round().astype(int))
@@ -298,21 +319,21 @@ def lyapunov(system: System, y0=None, *, settings: Settings = Settings(),
     t = t_trans
     with progress_bar(count, enabled=lyap.progress, desc="lyapunov", unit="interval") as bar:
         if lyap.method == "tangent":
-            Q = np.eye(system.n_state)[:, :k]
+            Q = initial_vectors(system.n_state, k)
             for i in range(count):
                 t1 = t_trans + (i + 1) * dt
-                out = flow(system, y, t, t1, steps=spi, settings=settings, variational=True)
-                y, t = out.y, t1
-                Q, logs[i] = qr_step(Q, out.monodromy)
+                y, M, _ = periodic_flow(system, y, t, t1, steps=spi, settings=settings, variational=True)
+                t = t1
+                Q, logs[i] = qr_step(Q, M)
                 bar.update()
         else:
             d0 = lyap.separation * (1.0 + float(np.linalg.norm(y)))
-            v = np.ones(system.n_state) / math.sqrt(system.n_state)
+            v = initial_vectors(system.n_state, 1)[:, 0]
             yp = y + d0 * v
             for i in range(count):
                 t1 = t_trans + (i + 1) * dt
-                a = flow(system, y, t, t1, steps=spi, settings=settings).y
-                b = flow(system, yp, t, t1, steps=spi, settings=settings).y
+                a = periodic_flow(system, y, t, t1, steps=spi, settings=settings)[0]
+                b = periodic_flow(system, yp, t, t1, steps=spi, settings=settings)[0]
                 d = float(np.linalg.norm(b - a))
                 logs[i, 0] = math.log(d / d0) if d > 0 else -math.inf
                 y, t = a, t1
@@ -326,5 +347,5 @@ def lyapunov(system: System, y0=None, *, settings: Settings = Settings(),
                           system.state_names, dict(system.params))
 
 
-__all__ = ["LyapunovResult", "LyapunovSettings", "METHODS", "advance", "block_statistics", "lyapunov", "qr_step",
+__all__ = ["LyapunovResult", "LyapunovSettings", "METHODS", "advance", "block_statistics", "initial_vectors", "lyapunov", "qr_step",
            "start_state"]

@@ -25,12 +25,12 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from gearsym.analysis.classify import ClassifySettings, Motion, classify
-from gearsym.analysis.lyapunov import LyapunovResult, advance, block_statistics, qr_step, start_state
+from gearsym.analysis.lyapunov import LyapunovResult, advance, block_statistics, initial_vectors, qr_step, start_state
 from gearsym.analysis.progress import progress_bar
 from gearsym.compile.system import System
 from gearsym.engine.integrate import flow
 from gearsym.engine.settings import Settings, check_fields
-from gearsym.engine.simulate import logged_flow, steps_over
+from gearsym.engine.simulate import periodic_flow, steps_over
 from gearsym.errors import SettingsError, UnforcedModelError
 
 
@@ -307,7 +307,7 @@ def poincare(system: System, y0=None, *, section: Section = PhaseSection(), sett
                     settings=settings)
     limit = int(math.ceil(ps.max_duration / (ps.interval if T is None else 1.0)))
     pts, times, logs = [], [], []
-    Q = np.eye(system.n_state)[:, :1]
+    Q = initial_vectors(system.n_state, 1)
     surface = system.switching_names.index(section.surface) if isinstance(section, SurfaceSection) else -1
     with progress_bar(ps.points, enabled=ps.progress, desc="poincare") as bar:
         for i in range(limit):
@@ -316,24 +316,28 @@ def poincare(system: System, y0=None, *, section: Section = PhaseSection(), sett
             t1 = t + dt
             before = len(pts)
             if isinstance(section, PhaseSection):
-                out = flow(system, y, t, t1, steps=spi, settings=settings, variational=ps.lyapunov)
-                pts.append(out.y.copy())
+                y1, M, _ = periodic_flow(system, y, t, t1, steps=spi, settings=settings, variational=ps.lyapunov)
+                pts.append(y1.copy())
                 times.append(t1)
             elif isinstance(section, SurfaceSection):
-                out = logged_flow(system, y, t, t1, steps=spi, settings=settings, variational=ps.lyapunov)
-                for row in out.event_log:
+                y1, M, log = periodic_flow(system, y, t, t1, steps=spi, settings=settings, variational=ps.lyapunov,
+                                           log_events=True)
+                for row in log:
                     if int(row[1]) == surface and (not section.direction or int(row[2]) == section.direction):
                         pts.append(row[3:].copy())
                         times.append(float(row[0]))
             else:
-                out = flow(system, y, t, t1, steps=spi, settings=settings, variational=ps.lyapunov, record=True)
-                for tc, yc in _plane_points(system, section, t, t1, out.samples, settings):
+                shift = 0.0 if T is None else math.floor((t + 1e-12 * max(1.0, t)) / T) * T
+                out = flow(system, y, t - shift, t1 - shift, steps=spi, settings=settings, variational=ps.lyapunov,
+                           record=True)
+                for tc, yc in _plane_points(system, section, t - shift, t1 - shift, out.samples, settings):
                     pts.append(np.array(yc))
-                    times.append(tc)
+                    times.append(tc + shift)
+                y1, M = out.y, out.monodromy
             if ps.lyapunov:
-                Q, lg = qr_step(Q, out.monodromy)
+                Q, lg = qr_step(Q, M)
                 logs.append(lg)
-            y, t = out.y, t1
+            y, t = y1, t1
             bar.update(len(pts) - before)
     P = np.array(pts[: ps.points]).reshape(-1, system.n_state)
     complete = len(P) >= ps.points

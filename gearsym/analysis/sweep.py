@@ -27,12 +27,13 @@ import numpy as np
 
 from gearsym.analysis.classify import ClassifySettings, Motion, classify, detect_period
 from gearsym.analysis.floquet import multipliers
-from gearsym.analysis.lyapunov import CHUNK_STEPS, block_statistics, qr_step, start_state
+from gearsym.analysis.lyapunov import block_statistics, initial_vectors, qr_step, start_state
 from gearsym.analysis.progress import progress_bar
 from gearsym.compile.system import System
 from gearsym.engine.executor import Executor
 from gearsym.engine.integrate import flow
 from gearsym.engine.settings import Settings, check_fields
+from gearsym.engine.simulate import periodic_flow
 from gearsym.errors import IntegrationError, Interrupted, ParameterError, SettingsError, UnforcedModelError
 
 SWEEPS = ("up", "down", "both")
@@ -190,13 +191,10 @@ def _check(system: System, param: str, start, stop, step, sweep) -> np.ndarray:
 
 
 def _run(system: System, y, T: float, periods: int, settings: Settings, bound: float) -> np.ndarray:
-    """The state after ``periods`` forcing periods, in calls of at most :data:`CHUNK_STEPS` steps."""
-    per_call = max(1, CHUNK_STEPS // settings.steps)
-    done = 0
-    while done < periods:
-        k = min(periods, done + per_call)
-        y = flow(system, y, 0.0, (k - done) * T, steps=(k - done) * settings.steps, settings=settings).y
-        done = k
+    """The state after ``periods`` forcing periods, one call per period (from phase 0 to phase 0, so an
+    excitation jump at phase 0 is always at a call's ends), the bound checked after each."""
+    for done in range(1, periods + 1):
+        y = flow(system, y, 0.0, T, steps=settings.steps, settings=settings).y
         if float(np.max(np.abs(y))) > bound:
             raise _Divergent(f"the state reached {float(np.max(np.abs(y))):.3g} after {done} periods of the "
                              f"transient, beyond the bound {bound:g}")
@@ -220,12 +218,12 @@ def _record(system, y, T, count, settings, bound) -> np.ndarray:
 
 def _exponent_of_orbit(system, y, n, T, settings) -> float:
     """``log |mu_max| / (n T)`` from the monodromy over ``n`` periods from ``y`` (a point of the orbit)."""
-    M = flow(system, y, 0.0, n * T, steps=n * settings.steps, settings=settings, variational=True).monodromy
+    M = periodic_flow(system, y, 0.0, n * T, steps=n * settings.steps, settings=settings, variational=True)[1]
     return float(math.log(abs(multipliers(M)[0])) / (n * T))
 
 
 def _exponent_by_tangent(system, y, T, periods, settings) -> tuple[float, float, np.ndarray]:
-    Q = np.eye(system.n_state)[:, :1]
+    Q = initial_vectors(system.n_state, 1)
     logs = np.empty((periods, 1))
     for i in range(periods):
         out = flow(system, y, 0.0, T, steps=settings.steps, settings=settings, variational=True)

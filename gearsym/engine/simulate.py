@@ -145,6 +145,65 @@ def logged_flow(system: System, y, t0: float, t1: float, *, steps: int, settings
         cap = out.events   # the run is deterministic: the same crossings again, all of them kept
 
 
+def period_segments(system: System, t0: float, t1: float) -> list[tuple[float, float, float]]:
+    """``[t0, t1]`` cut at the multiples of the forcing period: ``(a, b, shift)`` with ``a - shift`` in ``[0, T)``.
+
+    An autonomous model gives the one segment ``(t0, t1, 0)``. Boundaries within rounding of ``t0`` or
+    ``t1`` are not cuts.
+
+    Examples
+    --------
+    >>> class S: forcing_period = 2.0
+    >>> period_segments(S(), 1.0, 5.0)
+    [(1.0, 2.0, 0.0), (2.0, 4.0, 2.0), (4.0, 5.0, 4.0)]
+    """
+    T = system.forcing_period
+    if T is None:
+        return [(float(t0), float(t1), 0.0)]
+    tol = 1e-12 * max(1.0, abs(t0), abs(t1))
+    k = math.floor((t0 + tol) / T)
+    out = []
+    a = float(t0)
+    while True:
+        b = (k + 1) * T
+        if b >= t1 - tol:
+            out.append((a, float(t1), k * T))
+            return out
+        if b > a + tol:
+            out.append((a, b, k * T))
+            a = b
+        k += 1
+
+
+def periodic_flow(system: System, y, t0: float, t1: float, *, steps: int, settings: Settings,
+                  variational: bool = False, log_events: bool = False):
+    """:func:`~gearsym.engine.integrate.flow` over ``[t0, t1]`` in one call per forcing period.
+
+    Each call runs from a period boundary (forcing phase 0) to the next, shifted by a whole number of
+    periods into ``[0, T]``, so that an excitation jump at phase 0 always falls on a call's ends, where
+    the integrators take the one-sided limits. The steps are shared out in proportion. Returns
+    ``(y, monodromy or None, event_log or None)``; the log's times are those of ``[t0, t1]``.
+    """
+    segs = period_segments(system, t0, t1)
+    span = t1 - t0
+    y = np.array(y, dtype=float)
+    M = np.eye(system.n_state) if variational else None
+    logs = []
+    for a, b, shift in segs:
+        n = max(1, int(round(steps * (b - a) / span)))
+        if log_events:
+            out = logged_flow(system, y, a - shift, b - shift, steps=n, settings=settings, variational=variational)
+            log = out.event_log.copy()
+            log[:, 0] += shift
+            logs.append(log)
+        else:
+            out = flow(system, y, a - shift, b - shift, steps=n, settings=settings, variational=variational)
+        y = out.y
+        if variational:
+            M = out.monodromy @ M
+    return y, M, (np.vstack(logs) if logs else np.empty((0, 3 + system.n_state))) if log_events else None
+
+
 def _times(t_span, t_eval) -> tuple[float, float, np.ndarray | None]:
     problems = []
     try:
@@ -252,7 +311,7 @@ def _run_grid(system, y, grid, log, settings, *, sub: int = 1) -> Simulation:
     status, message = "ok", "the integration reached the end of t_span"
     try:
         while done < len(grid) - 1:
-            k = min(len(grid) - 1, done + per_call)
+            k = _call_end(system, grid, done, per_call)
             out = logged_flow(system, ys[done], float(grid[done]), float(grid[k]), steps=(k - done) * sub,
                               settings=settings, record=True)
             ys[done + 1: k + 1] = out.samples[sub::sub]
@@ -264,6 +323,23 @@ def _run_grid(system, y, grid, log, settings, *, sub: int = 1) -> Simulation:
     step = float(grid[1] - grid[0]) / sub
     return Simulation(grid[: done + 1].copy(), ys[: done + 1].T.copy(), log.events(system.switching_names), status,
                       message, system.state_names, step)
+
+
+def _call_end(system, grid, done: int, per_call: int) -> int:
+    """The last grid index of the next call: at most ``per_call`` intervals on, and no further than the next
+    multiple of the forcing period when that is a grid point (so an excitation jump at phase 0 is a call's
+    end, where the integrators take the one-sided limits, never a point inside one)."""
+    k = min(len(grid) - 1, done + per_call)
+    T = system.forcing_period
+    if T is None:
+        return k
+    t = grid[done]
+    tol = 1e-12 * max(1.0, abs(t), abs(grid[k]))
+    boundary = (math.floor((t + tol) / T) + 1) * T
+    j = int(np.searchsorted(grid, boundary + tol, side="right")) - 1
+    if done < j < k and abs(grid[j] - boundary) <= tol:
+        return j
+    return k
 
 
 def _run_points(system, y, t0, te, log, settings, h) -> Simulation:
@@ -286,4 +362,5 @@ def _run_points(system, y, t0, te, log, settings, h) -> Simulation:
                       system.state_names, h)
 
 
-__all__ = ["Events", "Simulation", "simulate", "step_size", "steps_over", "logged_flow"]
+__all__ = ["Events", "Simulation", "logged_flow", "period_segments", "periodic_flow", "simulate", "step_size",
+           "steps_over"]
