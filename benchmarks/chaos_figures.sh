@@ -1,5 +1,5 @@
 #!/bin/sh
-# Regenerates the figures of docs/chaos.md (long: about two hours on one core).
+# Regenerates the figures of docs/chaos.md (long: about two hours of one core).
 # Run from the repository root: sh benchmarks/chaos_figures.sh [OUT_DIR]
 set -e
 GS=${GS:-gearsym}
@@ -11,7 +11,7 @@ for m in neither_shaft one_shaft both_shafts; do
 done
 for z in 0.06 0.08 0.10 0.12; do
   $GS bifurcation micro_segment --set zeta=$z --range 0.2 2.0 --step 0.01 --sweep both \
-    --transient 500 --lyapunov-periods 500 --quiet \
+    --transient 300 --lyapunov-periods 300 --quiet \
     --out $TAB/micro_segment_zeta_${z}_bifurcation.csv --plot $OUT/micro_segment_zeta_${z}_bifurcation.png
 done
 $GS poincare neither_shaft --set omega=1.3 --points 2000 --plot $OUT/neither_shaft_poincare_1.3.png

@@ -306,6 +306,7 @@ def poincare(system: System, y0=None, *, section: Section = PhaseSection(), sett
         y = advance(system, y, 0.0, t, steps=max(1, steps_over(t, 1.0 / settings.steps)) if t else 1,
                     settings=settings)
     limit = int(math.ceil(ps.max_duration / (ps.interval if T is None else 1.0)))
+    start = t
     pts, times, logs = [], [], []
     Q = initial_vectors(system.n_state, 1)
     surface = system.switching_names.index(section.surface) if isinstance(section, SurfaceSection) else -1
@@ -313,7 +314,7 @@ def poincare(system: System, y0=None, *, section: Section = PhaseSection(), sett
         for i in range(limit):
             if len(pts) >= ps.points:
                 break
-            t1 = t + dt
+            t1 = start + (i + 1) * dt
             before = len(pts)
             if isinstance(section, PhaseSection):
                 y1, M, _ = periodic_flow(system, y, t, t1, steps=spi, settings=settings, variational=ps.lyapunov)
