@@ -9,12 +9,14 @@ The rules (docs/chaos.md maps each label to the papers' words):
 * ``chaotic``: no period, and the largest Lyapunov exponent is positive
   beyond its error: ``lambda1 > sigmas * error``.
 * ``quasi-periodic``: no period, ``|lambda1| <= sigmas * error`` (a zero
-  exponent: motion on a torus), and the points are not closing in on a
-  period-n orbit.
+  exponent: motion on a torus), and the points neither close in on a
+  period-n orbit nor sit within ``near_tol`` of one.
 * ``unresolved``: no period up to ``max_period``, and either ``lambda1 < 0``
-  beyond its error (a longer period, or a transient not yet over) or the
-  points still close in on a period-n orbit (slow convergence next to a
-  bifurcation, where a multiplier is close to the unit circle).
+  beyond its error (a longer period, or a transient not yet over), or the
+  points still close in on a period-n orbit, or they repeat every ``n``
+  periods to within ``near_tol`` of the attractor's size but not to
+  ``period_tol``: slow convergence next to a bifurcation, where a multiplier
+  is close to the unit circle.
 * ``divergent``: the state grew past the bound, or left the finite numbers.
 * ``failed``: the integration stopped for another reason (sliding,
   chattering, ...), given with the label.
@@ -45,6 +47,10 @@ class ClassifySettings:
     sigmas : float
         How many standard errors ``lambda1`` must be from zero to count as
         positive (chaotic) or negative (unresolved).
+    near_tol : float
+        A motion with no exponent away from zero whose points repeat every
+        ``n`` periods to within this fraction of the attractor's size is
+        ``unresolved`` (nearly period-n), not quasi-periodic.
 
     Examples
     --------
@@ -55,11 +61,13 @@ class ClassifySettings:
     period_tol: float = 1e-6
     max_period: int = 16
     sigmas: float = 3.0
+    near_tol: float = 0.05
 
     def __post_init__(self) -> None:
         problems: list[str] = []
         check_fields(problems, {f.name: getattr(self, f.name) for f in fields(self)}, {
-            "period_tol": ("positive", 1.0), "max_period": ("whole", 1, 10**4), "sigmas": ("positive",)})
+            "period_tol": ("positive", 1.0), "max_period": ("whole", 1, 10**4), "sigmas": ("positive",),
+            "near_tol": ("positive", 1.0)})
         if problems:
             raise SettingsError(problems)
 
@@ -112,6 +120,24 @@ def converging(points, *, max_period: int = 16) -> int:
     return 0
 
 
+def nearly_periodic(points, *, tol: float = 0.05, max_period: int = 16) -> int:
+    """The smallest ``n`` with ``|P[k+n] - P[k]| <= tol * (size of the point set)`` for every ``k``, or 0.
+
+    Examples
+    --------
+    >>> nearly_periodic([[1.0 + 0.001 * (-1) ** k, 0.0] if k % 2 else [-1.0, 0.0] for k in range(16)])
+    2
+    """
+    P = np.asarray(points, dtype=float)
+    if P.ndim != 2 or len(P) < 2:
+        return 0
+    size = float(np.max(np.ptp(P, axis=0)))
+    for n in range(1, min(max_period, len(P) // 2) + 1):
+        if float(np.max(np.abs(P[n:] - P[:-n]))) <= tol * size:
+            return n
+    return 0
+
+
 def classify(points, *, lambda1: float | None = None, error: float | None = None,
              cs: ClassifySettings = ClassifySettings()) -> Motion:
     """The label of a motion from its stroboscopic points and, if not periodic, its largest exponent.
@@ -134,6 +160,11 @@ def classify(points, *, lambda1: float | None = None, error: float | None = None
         return Motion("chaotic", 0, f"no period up to {cs.max_period}; {text} > 0")
     if lambda1 >= -margin:
         closing = converging(points, max_period=cs.max_period)
+        near = nearly_periodic(points, tol=cs.near_tol, max_period=cs.max_period)
+        if near and not closing:
+            return Motion("unresolved", 0, f"no period up to {cs.max_period} to {cs.period_tol:g}, but the points "
+                                           f"repeat every {near} to within {cs.near_tol:g} of the attractor's size "
+                                           f"({text}): nearly period-{near}, next to a bifurcation")
         if closing:
             return Motion("unresolved", 0, f"no period up to {cs.max_period} to {cs.period_tol:g} yet, but the points "
                                            f"still close in on a period-{closing} orbit ({text}): a multiplier near "
@@ -143,4 +174,4 @@ def classify(points, *, lambda1: float | None = None, error: float | None = None
                                    "not yet over")
 
 
-__all__ = ["ClassifySettings", "LABELS", "Motion", "classify", "converging", "detect_period"]
+__all__ = ["ClassifySettings", "LABELS", "Motion", "classify", "converging", "detect_period", "nearly_periodic"]

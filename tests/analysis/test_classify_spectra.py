@@ -56,6 +56,16 @@ def test_labels_of_points_with_no_period():
     assert "close in on a period-1 orbit" in classify(spiral, lambda1=-0.0001, error=0.001).reason
 
 
+def test_points_within_a_few_percent_of_a_period_are_unresolved_not_quasi_periodic():
+    """Next to a period doubling a 2T orbit carries a slowly dying 4T wobble: no period to 1e-6, no trend in 32
+    samples, an exponent zero within its error. That is not a torus."""
+    pts = [[(1.0 if k % 2 else -1.0) + 0.01 * (-1) ** (k // 2), 0.5] for k in range(32)]
+    assert detect_period(pts) == 0 and converging(pts) == 0
+    m = classify(pts, lambda1=-0.0005, error=0.001)
+    assert m.label == "unresolved" and "nearly period-2" in m.reason
+    assert classify(pts, lambda1=-0.0005, error=0.001, cs=ClassifySettings(near_tol=0.001)).label == "quasi-periodic"
+
+
 def test_the_amplitude_spectrum_against_a_direct_discrete_fourier_sum():
     T = 2 * math.pi / 1.3
     n_per, periods = 32, 8
