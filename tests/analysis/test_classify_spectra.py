@@ -59,7 +59,7 @@ def test_labels_of_points_with_no_period():
 def test_points_within_a_few_percent_of_a_period_are_unresolved_not_quasi_periodic():
     """Next to a period doubling a 2T orbit carries a slowly dying 4T wobble: no period to 1e-6, no trend in 32
     samples, an exponent zero within its error. That is not a torus."""
-    pts = [[(1.0 if k % 2 else -1.0) + 0.01 * (-1) ** (k // 2), 0.5] for k in range(32)]
+    pts = [[(1.0 if k % 2 else -1.0) + 0.01 * math.cos(2.3 * k), 0.5] for k in range(32)]
     assert detect_period(pts) == 0 and converging(pts) == 0
     m = classify(pts, lambda1=-0.0005, error=0.001)
     assert m.label == "unresolved" and "nearly period-2" in m.reason
