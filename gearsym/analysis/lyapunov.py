@@ -347,5 +347,6 @@ def lyapunov(system: System, y0=None, *, settings: Settings = Settings(),
                           system.state_names, dict(system.params))
 
 
-__all__ = ["LyapunovResult", "LyapunovSettings", "METHODS", "advance", "block_statistics", "initial_vectors", "lyapunov", "qr_step",
+__all__ = ["LyapunovResult", "LyapunovSettings", "METHODS", "advance", "block_statistics", "initial_vectors", "lyapunov",
+           "qr_step",
            "start_state"]

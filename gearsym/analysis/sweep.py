@@ -312,7 +312,8 @@ def _picklable(value) -> bool:
 
 
 def bifurcation_diagram(system: System, *, param: str = "omega", start: float, stop: float, step: float,
-                        sweep: str = "up", y0=None, settings: Settings = Settings(), ss: SweepSettings = SweepSettings(),
+                        sweep: str = "up", y0=None, settings: Settings = Settings(),
+                        ss: SweepSettings = SweepSettings(),
                         cs: ClassifySettings = ClassifySettings(), fixed_start: bool = False,
                         executor: Executor | None = None, source: Callable[[], System] | None = None) -> SweepTable:
     """Sweep ``param`` over ``[start, stop]`` in steps of ``step`` and label the motion at every value.

@@ -316,7 +316,8 @@ def run_poincare(args) -> int:
 # --- lyapunov --------------------------------------------------------------------------------------
 
 def add_lyapunov(sub) -> None:
-    p = sub.add_parser("lyapunov", help="Lyapunov exponents: tangent dynamics with saltation and QR, or two trajectories")
+    p = sub.add_parser("lyapunov",
+                       help="Lyapunov exponents: tangent dynamics with saltation and QR, or two trajectories")
     _common(p, coordinate=False)
     p.add_argument("--spectrum", action="store_true", help="all exponents (default: the largest)")
     v.option(p, "--transient", rule=_nonnegative, default="1000",

@@ -82,7 +82,8 @@ def test_ctrl_c_saves_the_finished_points(tmp_path, capsys, monkeypatch):
     out = tmp_path / "x.csv"
     assert main(["bifurcation", GATE, "--range", "0.5", "1.5", "--step", "0.25", *QUICK, "--out", str(out)]) == 130
     err = capsys.readouterr().err
-    assert err.strip().splitlines()[-1] == f"gearsym: interrupted after 2 points; saved to {out}, {out.with_suffix('.json')}"
+    side = out.with_suffix(".json")
+    assert err.strip().splitlines()[-1] == f"gearsym: interrupted after 2 points; saved to {out}, {side}"
     rows = rows_of(out)
     assert {float(r["omega"]) for r in rows} == {0.5, 0.75} and len(rows) == 16
     assert json.loads(out.with_suffix(".json").read_text())["complete"] is False

@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-import gearsym
 from gearsym.analysis import sweep as sweep_module
 from gearsym.analysis.classify import ClassifySettings
 from gearsym.analysis.shooting import shoot
