@@ -49,6 +49,7 @@ def plot_bifurcation(table: SweepTable, path: str | Path, *, coordinate: int = 0
             bx.axhline(0.0, color="grey", lw=0.5)
             bx.set_ylabel(r"$\lambda_1$ per period")
             bx.set_xlabel(table.param)
+            fig.align_ylabels([ax, bx])
         else:
             ax.set_xlabel(table.param)
         ax.set_ylabel(f"{table.state_names[coordinate]} at phase 0")
@@ -57,4 +58,5 @@ def plot_bifurcation(table: SweepTable, path: str | Path, *, coordinate: int = 0
         if title:
             ax.set_title(text(title))
         fig.tight_layout()
+        fig.subplots_adjust(left=max(fig.subplotpars.left, 0.11))
         return save(fig, path)
