@@ -297,7 +297,15 @@ def simulate(system: System, y0, t_span, *, t_eval=None, settings: Settings = Se
     log = _Log(system.n_state)
     if te is None:
         return _run_grid(system, y, np.linspace(t0, t1, steps_over(t1 - t0, h) + 1), log, settings)
-    if _uniform(te, t0):
+    if _uniform(te, te[0]):
+        if te[0] > t0:   # to the first output time, then the equal grid
+            try:
+                out = logged_flow(system, y, t0, float(te[0]), steps=steps_over(te[0] - t0, h), settings=settings)
+            except IntegrationError as err:
+                return Simulation(te[:0].copy(), np.empty((system.n_state, 0)), log.events(system.switching_names),
+                                  err.status or "failed", str(err), system.state_names, h)
+            y = out.y
+            log.add(out.event_log)
         return _run_grid(system, y, te, log, settings, sub=steps_over(te[1] - te[0], h))
     return _run_points(system, y, t0, te, log, settings, h)
 

@@ -149,3 +149,13 @@ def test_bad_arguments_are_refused(kwargs, error, match):
     args = {"y0": [0.1, 0.0], "t_span": (0.0, 10.0)} | kwargs
     with pytest.raises(error, match=match):
         simulate(ode("gate_oscillator"), args.pop("y0"), args.pop("t_span"), **args)
+
+
+def test_an_equal_grid_that_starts_after_t0_is_reached_first():
+    s = ode("gate_oscillator")
+    te = np.linspace(3.0, 20.0, 50)
+    grid = simulate(s, [0.4, -0.2], (0.0, 20.0), t_eval=te)
+    uneven = simulate(s, [0.4, -0.2], (0.0, 20.0), t_eval=np.append(te[:-1], 20.0 - 1e-9))
+    np.testing.assert_allclose(grid.y[:, :-1], uneven.y[:, :-1], atol=1e-12)
+    np.testing.assert_allclose(grid.events.t, uneven.events.t, atol=1e-12)
+    assert grid.events.t[0] < 3.0    # the crossings before the first output time are kept
