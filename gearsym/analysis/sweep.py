@@ -37,6 +37,7 @@ from gearsym.engine.simulate import periodic_flow
 from gearsym.errors import IntegrationError, Interrupted, ParameterError, SettingsError, UnforcedModelError
 
 SWEEPS = ("up", "down", "both")
+SETTLING = ("quasi-periodic", "unresolved")   # the labels that a longer transient may still turn into a period
 MAX_POINTS = 10**6
 
 
@@ -55,6 +56,12 @@ class SweepSettings:
     lyapunov_periods : int
         Periods of tangent dynamics for the exponent of a point with no period
         (0: none, and such a point is ``unresolved``).
+    settle : int
+        Forcing periods (at most) that a point labelled ``quasi-periodic`` or
+        ``unresolved`` after the transient is integrated further, in doubling
+        chunks, until its samples show a period (default 10000; 0: none).
+        Trains with soft shafts and large end inertias have slow shaft modes
+        that 1000 periods do not settle.
     bound : float
         A state whose largest entry exceeds this in size is ``divergent``.
     progress : bool
@@ -64,6 +71,7 @@ class SweepSettings:
     transient: int = 1000
     record: int = 32
     lyapunov_periods: int = 1000
+    settle: int = 10000
     bound: float = 1e6
     progress: bool = False
 
@@ -71,7 +79,7 @@ class SweepSettings:
         problems: list[str] = []
         check_fields(problems, {f.name: getattr(self, f.name) for f in fields(self)}, {
             "transient": ("whole", 0, 10**8), "record": ("whole", 2, 10**6), "lyapunov_periods": ("whole", 0, 10**8),
-            "bound": ("positive",), "progress": ("flag",)})
+            "settle": ("whole", 0, 10**8), "bound": ("positive",), "progress": ("flag",)})
         if not problems and self.lyapunov_periods and self.lyapunov_periods < 20:
             problems.append(f"lyapunov_periods = {self.lyapunov_periods}: at least 20 (one per block of the error "
                             "estimate), or 0 for none")
@@ -233,6 +241,21 @@ def _exponent_by_tangent(system, y, T, periods, settings) -> tuple[float, float,
     return float(mean[0]), float(err[0]), y
 
 
+def _measure(system, samples, T, settings, ss, cs):
+    """``(motion, samples, lambda1, error, final state)`` of recorded samples."""
+    nan = math.nan
+    y = samples[-1]
+    k = detect_period(samples, tol=cs.period_tol, max_period=cs.max_period)
+    if k:
+        lam, err = _exponent_of_orbit(system, y, k, T, settings), nan
+    elif ss.lyapunov_periods:
+        lam, err, y = _exponent_by_tangent(system, y, T, ss.lyapunov_periods, settings)
+    else:
+        lam, err = nan, nan
+    motion = classify(samples, lambda1=None if math.isnan(lam) else lam, error=None if math.isnan(err) else err, cs=cs)
+    return motion, samples, lam, err, y
+
+
 def sweep_point(system: System, y0, *, sweep: str, value: float, settings: Settings, ss: SweepSettings,
                 cs: ClassifySettings) -> SweepPoint:
     """Integrate, sample, measure and label one point (``system`` already at ``value``); never raises on failure."""
@@ -246,16 +269,19 @@ def sweep_point(system: System, y0, *, sweep: str, value: float, settings: Setti
     try:
         y = _run(system, np.array(y0, dtype=float), T, ss.transient, settings, ss.bound)
         samples = _record(system, y, T, ss.record, settings, ss.bound)
-        y = samples[-1]
-        k = detect_period(samples, tol=cs.period_tol, max_period=cs.max_period)
-        if k:
-            lam, err = _exponent_of_orbit(system, y, k, T, settings), nan
-        elif ss.lyapunov_periods:
-            lam, err, y = _exponent_by_tangent(system, y, T, ss.lyapunov_periods, settings)
-        else:
-            lam, err = nan, nan
-        motion = classify(samples, lambda1=None if math.isnan(lam) else lam, error=None if math.isnan(err) else err,
-                          cs=cs)
+        motion, samples, lam, err, y = _measure(system, samples, T, settings, ss, cs)
+        extra, chunk = 0, max(ss.transient, ss.record)
+        while motion.label in SETTLING and extra < ss.settle:
+            # neither periodic nor chaotic: integrate on, doubling, until a period shows or settle is spent
+            step = min(chunk, ss.settle - extra)
+            samples = _record(system, _run(system, y, T, step, settings, ss.bound), T, ss.record, settings, ss.bound)
+            y = samples[-1]
+            extra += step
+            chunk *= 2
+            if detect_period(samples, tol=cs.period_tol, max_period=cs.max_period) or extra >= ss.settle:
+                motion, samples, lam, err, y = _measure(system, samples, T, settings, ss, cs)
+        if extra:
+            motion = Motion(motion.label, motion.period, f"{motion.reason} (after {extra} more periods of transient)")
         return SweepPoint(sweep, value, motion, samples, lam, err, T, y)
     except _Divergent as why:
         return SweepPoint(sweep, value, Motion("divergent", 0, str(why)), empty, nan, nan, T, np.full(n, nan))

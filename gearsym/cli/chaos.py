@@ -144,6 +144,8 @@ def add_bifurcation(sub) -> None:
              help="stroboscopic samples kept per point (default 32)")
     v.option(p, "--lyapunov-periods", rule=v.whole(0, 10**8), default="1000",
              help="periods of tangent dynamics for a point with no period (default 1000; 0: none)")
+    v.option(p, "--settle", rule=v.whole(0, 10**8), default="10000",
+             help="periods, at most, that a point with no period and no chaos is integrated further (default 10000)")
     v.option(p, "--max-period", rule=v.whole(1, 10**4), default="16", help="largest period n looked for (default 16)")
     v.option(p, "--period-tol", rule=_fraction, default="1e-6",
              help="relative tolerance of a repeat of the Poincaré points (default 1e-6)")
@@ -153,6 +155,8 @@ def add_bifurcation(sub) -> None:
     v.option(p, "--out", rule=v.output_file(paths.CSV, sidecar=True), default=None,
              help="CSV file for the table, one row per sample (its metadata goes to X.json)")
     v.option(p, "--plot", rule=v.output_file(paths.PLOT), default=None, help="figure file (.png, .svg or .pdf)")
+    v.option(p, "--ylim", rule=v.distinct_pair, nargs=2, default=None, metavar=("LO", "HI"),
+             help="vertical range of the figure's diagram (default: all samples)")
     v.cross(p, _bifurcation_cross, needs=("step", "range", "record", "max_period", "workers"))
     p.set_defaults(run=run_bifurcation)
 
@@ -184,7 +188,7 @@ def run_bifurcation(args) -> int:
     model, system, coordinate = _build(args, forced=True, param=args.param, ends=args.range)
     settings = _settings(args)
     ss = SweepSettings(transient=args.transient, record=args.record, lyapunov_periods=args.lyapunov_periods,
-                       progress=not args.quiet)
+                       settle=args.settle, progress=not args.quiet)
     cs = ClassifySettings(period_tol=args.period_tol, max_period=args.max_period)
     sweep = args.sweep or "up"
     executor = Executor(workers=args.workers or 1)
@@ -216,7 +220,8 @@ def _save_sweep(table, args, meta, coordinate, title) -> list:
     if args.plot is not None:
         from gearsym.plot.bifurcation import plot_bifurcation
 
-        written.append(plot_bifurcation(table, args.plot, coordinate=coordinate, title=title))
+        written.append(plot_bifurcation(table, args.plot, coordinate=coordinate, title=title,
+                                        ylim=None if args.ylim is None else tuple(sorted(args.ylim))))
     return written
 
 

@@ -22,8 +22,11 @@ NAMES = {"up": "sweep up", "down": "sweep down", "fixed": "fixed start"}
 
 
 def plot_bifurcation(table: SweepTable, path: str | Path, *, coordinate: int = 0, title: str = "",
-                     lyapunov_panel: bool = True) -> Path:
-    """Draw ``table`` (state ``coordinate`` of the samples against the parameter) and save it to ``path``."""
+                     lyapunov_panel: bool = True, ylim: tuple[float, float] | None = None) -> Path:
+    """Draw ``table`` (state ``coordinate`` of the samples against the parameter) and save it to ``path``.
+
+    ``ylim``: the vertical range of the diagram; samples outside it are not drawn, and the axis label says so.
+    """
     sweeps = [s for s in ("up", "down", "fixed") if table.sweep(s)]
     with paper_style():
         if lyapunov_panel:
@@ -53,6 +56,11 @@ def plot_bifurcation(table: SweepTable, path: str | Path, *, coordinate: int = 0
         else:
             ax.set_xlabel(table.param)
         ax.set_ylabel(f"{table.state_names[coordinate]} at phase 0")
+        if ylim is not None:
+            ax.set_ylim(*ylim)
+            outside = sum(1 for p in table.points for s in p.samples if not ylim[0] <= s[coordinate] <= ylim[1])
+            if outside:
+                ax.set_ylabel(f"{table.state_names[coordinate]} at phase 0 ({outside} samples beyond the range)")
         if len(sweeps) > 1 or any(p.label in ("divergent", "failed") for p in table.points):
             ax.legend(loc="best", markerscale=6, frameon=False)
         if title:

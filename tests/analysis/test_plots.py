@@ -63,6 +63,11 @@ def test_the_up_and_down_sweeps_are_drawn_in_two_colours(tmp_path, figures):
     assert to_rgba(samples[0].get_color()) != to_rgba(samples[1].get_color())
     assert sorted(line.get_label() for line in samples) == ["sweep down", "sweep up"]
     assert len(figures[0].axes) == 2 and figures[0].axes[1].get_ylabel() == r"$\lambda_1$ per period"
+    outside = sum(1 for p in table.points for s in p.samples if s[0] > 1.0)
+    plot_bifurcation(table, tmp_path / "c.png", ylim=(-3.0, 1.0))
+    clipped = figures[1].axes[0]
+    assert clipped.get_ylim() == (-3.0, 1.0) and 0 < outside
+    assert clipped.get_ylabel() == f"x at phase 0 ({outside} samples beyond the range)"
 
 
 def test_the_map_title_carries_lambda1(tmp_path, figures):

@@ -173,3 +173,17 @@ def test_bad_sweep_settings_are_refused(kwargs, match):
         SweepSettings(**kwargs)
     with pytest.raises(SettingsError, match="period_tol"):
         ClassifySettings(period_tol=2.0)
+
+
+def test_a_slow_transient_is_integrated_on_until_its_period_shows():
+    """zeta = 0.002: a perturbation decays by exp(-0.002 T) per period, so 300 periods leave it near 0.04."""
+    s = ode("linear_oscillator").with_params(zeta=0.002)
+    short = bifurcation_diagram(s, start=1.2, stop=1.21, step=0.01, ss=SweepSettings(transient=300, record=16,
+                                                                                       lyapunov_periods=300,
+                                                                                       settle=0)).points[0]
+    assert short.label in ("quasi-periodic", "unresolved")
+    settled = bifurcation_diagram(s, start=1.2, stop=1.21, step=0.01, ss=SweepSettings(transient=300, record=16,
+                                                                                         lyapunov_periods=300,
+                                                                                         settle=20000)).points[0]
+    assert settled.label == "period-1" and "more periods of transient" in settled.motion.reason
+    assert settled.lambda1 == pytest.approx(-0.002, abs=1e-6)    # log|mu| / T = -zeta for x'' + 2 zeta x' + x
