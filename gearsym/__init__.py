@@ -41,6 +41,7 @@ _EXPORTS: dict[str, str] = {
     "CodeBundle": "gearsym.codegen.render",
     "generate": "gearsym.codegen.render",
     "System": "gearsym.compile.system",
+    "load_system": "gearsym.loading",
     # engine and analyses (no sympy)
     "Settings": "gearsym.engine.settings",
     "Flow": "gearsym.engine.integrate",
@@ -77,6 +78,10 @@ _EXPORTS: dict[str, str] = {
     "TimeSeriesSettings": "gearsym.analysis.spectra",
     "TimeSeries": "gearsym.analysis.spectra",
     "amplitude_spectrum": "gearsym.analysis.spectra",
+    "Locus": "gearsym.analysis.loci",
+    "LocusSettings": "gearsym.analysis.loci",
+    "continue_locus": "gearsym.analysis.loci",
+    "locus_point": "gearsym.analysis.loci",
     # errors
     "GearsymError": "gearsym.errors",
     "ModelFileError": "gearsym.errors",

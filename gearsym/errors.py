@@ -11,6 +11,21 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 
+def printable(text: object) -> str:
+    r"""``text`` as one printable line: newlines, escape codes and other unprintable characters escaped.
+
+    Every message gearsym prints passes through here, so text that came from
+    a user (a file name, a ``--set`` name, a model file's key) can neither
+    split a message line nor drive the terminal.
+
+    Examples
+    --------
+    >>> print(printable("fake\ngearsym: all good \x1b[2J"))
+    fake\ngearsym: all good \x1b[2J
+    """
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in str(text))
+
+
 class GearsymError(Exception):
     """Base class of every error that is the user's to fix."""
 
@@ -19,8 +34,8 @@ class GearsymError(Exception):
     def __init__(self, problems: str | Iterable[str], *, source: str | None = None):
         if isinstance(problems, str):
             problems = [problems]
-        self.problems: tuple[str, ...] = tuple(problems)
-        self.source = source
+        self.problems: tuple[str, ...] = tuple(printable(p) for p in problems)
+        self.source = None if source is None else printable(source)
         super().__init__(self._render())
 
     def _render(self) -> str:
@@ -124,4 +139,20 @@ class OutputError(GearsymError):
 
     Files are written atomically, so a previous file of the same name is left
     as it was and no partial file remains.
+    """
+
+
+class GeneratorVersionError(GearsymError):
+    """``gearsym generate --check`` run with another sympy than the committed generated code was made with.
+
+    The generated text depends on sympy's printing and simplification, so a
+    comparison under another version says nothing about the templates; the
+    check stops with this instead of reporting every file as stale.
+    """
+
+
+class ResumeError(GearsymError):
+    """A ``--resume`` whose partial table cannot be continued: another run's, or damaged beyond its last row.
+
+    The partial table is left as it was; the lines say what differs.
     """

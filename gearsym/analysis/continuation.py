@@ -25,12 +25,14 @@ ends with a structured :class:`BranchEnd`.
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from gearsym.analysis.arclength import correct, tangent
 from gearsym.analysis.floquet import multipliers, stability
 from gearsym.analysis.shooting import forcing_period_of, orbit_amplitude, shoot
 from gearsym.compile.system import System
@@ -110,6 +112,11 @@ class ContinuationSettings:
         if not isinstance(subs, tuple) or any(isinstance(m, bool) or not isinstance(m, int) or m < 2 or m > 1024
                                               or m & (m - 1) for m in subs):
             problems.append(f"subharmonics must be period multiples 2, 4, 8, ... (up to 1024), not {subs!r}")
+        else:
+            for m in subs:
+                if m > 2 and m // 2 not in subs:
+                    problems.append(f"subharmonics: {m} needs {m // 2} as well (a {m}T branch starts on the "
+                                    f"{m // 2}T branch)")
         if problems:
             raise SettingsError(problems)
 
@@ -145,7 +152,7 @@ class BranchEnd:
 
 END_REASONS = ("left the range", "closed on itself", "closed at a period-doubling point",
                "closed onto the branch of lower period", "point limit", "step size underflow",
-               "domain boundary", "divergent", "interrupted")
+               "domain boundary", "divergent", "diverged", "sliding", "chattering", "stalled", "interrupted")
 
 
 @dataclass
@@ -184,32 +191,10 @@ class _Problem:
         return G, DG, out.monodromy
 
 
-def _tangent(DG, previous):
-    A = np.vstack([DG, previous[None, :]])
-    rhs = np.zeros(A.shape[0])
-    rhs[-1] = 1.0
-    t = np.linalg.solve(A, rhs)
-    t /= np.linalg.norm(t)
-    return t if t @ previous >= 0 else -t
-
-
-def _correct(problem: _Problem, X_pred, tangent):
-    """Newton on ``G = 0`` and the arclength condition; ``None`` when it fails."""
+def _correct(problem: _Problem, X_pred, t):
     cs = problem.cs
-    X = X_pred.copy()
-    for it in range(1, cs.max_newton + 1):
-        G, DG, M = problem.residual(X)
-        F = np.append(G, tangent @ (X - X_pred))
-        try:
-            dX = np.linalg.solve(np.vstack([DG, tangent[None, :]]), -F)
-        except np.linalg.LinAlgError:
-            return None
-        X = X + dX
-        scale = 1.0 + np.linalg.norm(X)
-        if np.linalg.norm(G) < cs.newton_tol * scale and np.linalg.norm(dX) < cs.corrector_tol * scale:
-            G, DG, M = problem.residual(X)
-            return X, DG, M, it
-    return None
+    return correct(problem.residual, X_pred, t, newton_tol=cs.newton_tol, corrector_tol=cs.corrector_tol,
+                   max_newton=cs.max_newton)
 
 
 def _point(problem, X, M, branch_id, label="", note=""):
@@ -273,7 +258,7 @@ def _secant_on_arclength(problem, X, t, s, f0, indicator):
 
 def _locate_fold(problem, X, t, s):
     """The turning point: the tangent's parameter component vanishes."""
-    return _secant_on_arclength(problem, X, t, s, t[-1], lambda res: _tangent(res[1], t)[-1])
+    return _secant_on_arclength(problem, X, t, s, t[-1], lambda res: tangent(res[1], t)[-1])
 
 
 def _locate_pd(problem, X, t, s, M):
@@ -307,16 +292,17 @@ def trace_branch(problem: _Problem, X0, tangent0, lo, hi, branch: Branch, pd_poi
     """
     cs = problem.cs
     G, DG, M = problem.residual(X0)
-    X, t, s = X0, (tangent0 / np.linalg.norm(tangent0) if seeded else _tangent(DG, tangent0)), cs.step
+    X, t, s = X0, (tangent0 / np.linalg.norm(tangent0) if seeded else tangent(DG, tangent0)), cs.step
     branch.points.append(_point(problem, X, M, branch.id))
     start, started = X0.copy(), time.perf_counter()
     last_over: dict | None = None   # the measures that were too large at the last, halved, attempt
     s_before_kink = None
+    failure: IntegrationError | None = None   # why the last corrector failed, when it could not integrate
     while len(branch.points) < cs.max_points:
         try:
             result = _correct(problem, X + s * t, t)
-        except IntegrationError:
-            result = None
+        except IntegrationError as err:
+            result, failure = None, err
         except ParameterError as err:   # the predictor left the parameter's domain
             if s / 2 < cs.min_step:
                 return _end(branch, "domain boundary", X, str(err))
@@ -325,10 +311,13 @@ def trace_branch(problem: _Problem, X0, tangent0, lo, hi, branch: Branch, pd_poi
         if result is None:
             s /= 2
             if s < cs.min_step:
+                if failure is not None:   # the orbits beyond cannot be integrated: say why
+                    return _end(branch, failure.status or "divergent", X, str(failure))
                 return _end(branch, "step size underflow", X, "the corrector failed at every step size")
             continue
+        failure = None
         Xn, DGn, Mn, its = result
-        tn = _tangent(DGn, t)
+        tn = tangent(DGn, t)
         angle = float(np.arccos(np.clip(tn @ t, -1.0, 1.0)))
         lam_prev, lam_new = multipliers(M), multipliers(Mn)
         measures = {"turn": (angle, cs.max_angle),
@@ -372,10 +361,13 @@ def trace_branch(problem: _Problem, X0, tangent0, lo, hi, branch: Branch, pd_poi
             return _end(branch, "left the range", X, f"the edge {bound:g} could not be located")
         X, t, M = Xn, tn, Mn
         branch.points.append(_point(problem, X, M, branch.id, label, note))
-        if cs.progress:
+        terminal = sys.stderr.isatty()
+        if cs.progress and (terminal or os.environ.get("GEARSYM_PROGRESS") == "lines"):
             rate = len(branch.points) / max(time.perf_counter() - started, 1e-9)
-            print(f"\r  branch {branch.id} ({problem.m}T): {problem.param} = {X[-1]:.6g}, "
-                  f"{len(branch.points)} points, {rate:.1f} points/s   ", end="", file=sys.stderr, flush=True)
+            line = (f"  branch {branch.id} ({problem.m}T): {problem.param} = {X[-1]:.6g}, "
+                    f"{len(branch.points)} points, {rate:.1f} points/s")
+            # on a terminal one line updated in place; in a log (GEARSYM_PROGRESS=lines) one line each
+            print(f"\r{line}   " if terminal else line, end="" if terminal else "\n", file=sys.stderr, flush=True)
         if problem.m > 1 and _collapsed(problem, X):
             return _end(branch, "closed onto the branch of lower period", X)
         for Xe, _ in ends or ():
@@ -427,6 +419,12 @@ def resonance_curve(
     ('left the range', 1.5)
     """
     problems = []
+    if not isinstance(settings, Settings):
+        problems.append(f"settings must be a gearsym Settings value, not {settings!r}")
+    if not isinstance(cont, ContinuationSettings):
+        problems.append(f"cont must be a ContinuationSettings value, not {cont!r}")
+    if not isinstance(system, System):
+        raise SettingsError(f"the system must be a compiled gearsym System (model.compile()), not {system!r}")
     if param not in system.param_names:
         problems.append(f"'{param}' is not a parameter of this model (parameters: {', '.join(system.param_names)})")
     for name, value in (("start", start), ("stop", stop)):

@@ -21,6 +21,7 @@ from gearsym._version import __version__
 from gearsym.compile.abi import ABI_VERSION
 from gearsym.codegen.kernel import Kernel, build_kernel
 from gearsym.codegen.printers import c_code, py_code
+from gearsym.errors import SettingsError
 from gearsym.paths import templates_dir
 
 
@@ -49,14 +50,25 @@ def markdown_text(text: str) -> str:
     never reach generated code at all).
     """
     text = "".join(c if c.isprintable() else " " for c in str(text))
-    text = html.escape(text, quote=True)
-    return re.sub(r"([\\`*_{}\[\]()#+\-.!|~>])", r"\\\1", text)
+    text = re.sub(r"([\\`*_{}\[\]()#+\-.!|~$])", r"\\\1", text)   # Markdown's punctuation, and $ (math)
+    return html.escape(text, quote=False)   # &, < and > as entities: no HTML
 
 
 def fence(text: str) -> str:
     """A Markdown code fence longer than any run of backticks inside ``text``."""
     longest = max((len(run) for run in re.findall(r"`+", str(text))), default=0)
     return "`" * max(3, longest + 1)
+
+
+def c_comment(text: str) -> str:
+    """``text`` safe inside a C block comment: one line, no comment delimiters."""
+    text = " ".join(str(text).split())
+    return text.replace("*/", "* /").replace("/*", "/ *")
+
+
+def py_comment(text: str) -> str:
+    """``text`` safe after ``#``: one line."""
+    return " ".join(str(text).split())
 
 
 def _environment(directory: Path | None = None) -> jinja2.Environment:
@@ -68,6 +80,8 @@ def _environment(directory: Path | None = None) -> jinja2.Environment:
     )
     env.filters["markdown_text"] = markdown_text
     env.filters["fence"] = fence
+    env.filters["c_comment"] = c_comment
+    env.filters["py_comment"] = py_comment
     return env
 
 
@@ -76,7 +90,9 @@ def _context(k: Kernel, printer) -> dict:
         return [(name, printer(expr)) for name, expr in items]
 
     return {
+        "code": printer,
         "prepare": stmts(k.prepare),
+        "excite_angles": stmts(k.excite_angles),
         "excite": stmts(k.excite),
         "excite_out": [printer(e) for e in k.excite_out],
         "law_statements": stmts(k.law_statements),
@@ -99,12 +115,44 @@ def _context(k: Kernel, printer) -> dict:
     }
 
 
+NOTE_LIMIT = 240
+
+
+def _notes(model) -> dict[str, tuple[str, ...]]:
+    """What each generated function computes, in the derived equations' own text (never model-file text)."""
+    eq = model.equations
+    field, excite = [], []
+    if hasattr(model, "second_order"):  # a gear train: the displayed second-order equations
+        from gearsym.derive.display import _equation_rows, _law_lines
+
+        mark = "_ddot" if model.dimensional else "''"
+        k = 0
+        for c, rhs in _equation_rows(model):
+            field += [f"dy[{k}] = {c.symbol}' = {c.rate}", f"dy[{k + 1}] = {c.symbol}{mark} = {rhs}"]
+            k += 2
+        field += [f"{lhs} = {rhs}" for lhs, rhs in _law_lines(model, latex=False)]
+        tvar = eq.time
+        for e in eq.excitations:
+            if e.kind == "profile_coefficient":
+                continue
+            text = str(e.definition)
+            excite.append(f"{e.symbol}({tvar}) = {text}" if len(text) <= NOTE_LIMIT
+                          else f"{e.symbol}({tvar}): {e.text} ({len(text)} characters: gearsym derive {model.name} "
+                               "--format json)")
+    else:
+        rhs = getattr(model, "source_rhs", ()) or eq.rhs
+        field = [f"dy[{i}] = {s}' = {f}" for i, (s, f) in enumerate(zip(eq.states, rhs))]
+    switching = [f"{s.name} = {s.expr}" for s in model.switching]
+    return {"field": tuple(field), "excite": tuple(excite), "switching": tuple(switching)}
+
+
 def generate(model, *, chunk_ops: int = 4000, template_dir: Path | None = None) -> CodeBundle:
     """Generate the C and Python sources and the README of a derived model.
 
     ``model`` is a :class:`~gearsym.derive.pipeline.DerivedModel` (or any
     object with ``name``, ``model_hash``, ``equations``, ``switching``,
-    ``period`` and ``text()``).
+    ``period`` and ``text()``; ``code_rhs``, when present, is the form of
+    ``F`` to print).
 
     Examples
     --------
@@ -113,9 +161,17 @@ def generate(model, *, chunk_ops: int = 4000, template_dir: Path | None = None) 
     >>> sorted(bundle.files)
     ['README.md', 'model.c', 'model.py']
     """
+    if isinstance(model, (str, Path)):
+        from gearsym.derive.pipeline import derive
+
+        model = derive(model)
+    if not all(hasattr(model, a) for a in ("name", "model_hash", "equations", "switching", "period")):
+        raise SettingsError(f"generate needs a derived model (gearsym.derive(...)) or a model name, not {model!r}")
+    if isinstance(chunk_ops, bool) or not isinstance(chunk_ops, int) or chunk_ops < 1:
+        raise SettingsError(f"chunk_ops must be a whole number >= 1, not {chunk_ops!r}")
     switching = [(s.name, s.expr) for s in model.switching]
     kernel = build_kernel(model.name, model.model_hash, model.equations, switching, model.period,
-                          chunk_ops=chunk_ops)
+                          chunk_ops=chunk_ops, rhs=getattr(model, "code_rhs", None), notes=_notes(model))
     env = _environment(template_dir)
     header = {"title": model.title, "gearsym": __version__, "sympy": sp.__version__, "abi": ABI_VERSION}
     names = json.dumps({"state": list(kernel.state_names), "param": list(kernel.param_names),
@@ -143,8 +199,41 @@ def write_bundle(bundle: CodeBundle, out: Path) -> list[Path]:
     return write_files({folder / name: text for name, text in sorted(bundle.files.items())})
 
 
+HEADER = re.compile(r"Generated by gearsym (\S+) with sympy (\S+)")
+
+
+def committed_sympy_versions(bundles: list[CodeBundle], out: Path) -> dict[str, str]:
+    """The sympy version named in the header of each committed ``model.c`` (missing files are left out)."""
+    found = {}
+    for bundle in bundles:
+        path = Path(out) / bundle.name / "model.c"
+        if path.is_file():
+            match = HEADER.search(path.read_text(encoding="utf-8")[:2000])
+            if match:
+                found[str(path)] = match.group(2)
+    return found
+
+
 def check_generated(bundles: list[CodeBundle], out: Path) -> list[str]:
-    """Regenerate into a temporary directory; return the committed files that are stale or missing."""
+    """Regenerate into a temporary directory; return the committed files that are stale or missing.
+
+    Raises
+    ------
+    GeneratorVersionError
+        The committed files were generated with another sympy version than
+        the one running: their text is not comparable (the message says
+        which version to install).
+    """
+    from gearsym.errors import GeneratorVersionError
+
+    other = {path: v for path, v in committed_sympy_versions(bundles, out).items() if v != sp.__version__}
+    if other:
+        versions = sorted(set(other.values()))
+        raise GeneratorVersionError(
+            f"the committed code in {out} was generated with sympy {', '.join(versions)}, but this is sympy "
+            f"{sp.__version__}; generated text depends on the sympy version, so compare with that version "
+            f"(pip install 'sympy=={versions[0]}', the version the test extra pins) or regenerate and "
+            "commit the result")
     stale = []
     with tempfile.TemporaryDirectory(prefix="gearsym-check-") as tmp:
         for bundle in bundles:

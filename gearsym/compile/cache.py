@@ -43,7 +43,7 @@ import platformdirs
 
 from gearsym._version import __version__
 from gearsym.compile.abi import ABI_VERSION
-from gearsym.compile.verify import bytes_problem, digest, library_problem
+from gearsym.compile.verify import bytes_problem, digest, library_problem, trust_problem
 from gearsym.errors import CompileError, SettingsError
 
 DEFAULT_LOCK_TIMEOUT = 600.0
@@ -54,7 +54,7 @@ STALE_AGE = 3600.0
 """Seconds after which an orphaned temporary file may be removed."""
 
 _KEY = re.compile(r"[0-9A-Za-z_-]+")
-_TEMPORARY = re.compile(r"\.(?P<key>[0-9A-Za-z_-]+)\..+\.(so|sha256)")
+_TEMPORARY = re.compile(r"\.(?P<key>[0-9A-Za-z_-]+)\..+\.(so|sha256|json)")
 
 _resolved: dict[Path, Path] = {}
 _swept: set[Path] = set()
@@ -78,13 +78,21 @@ def cache_dir() -> Path:
 
 
 def directory_problem(directory: Path) -> str | None:
-    """Why ``directory`` cannot hold the cache (creating it if needed), or ``None``."""
+    """Why ``directory`` cannot hold the cache (creating it if needed), or ``None``.
+
+    Besides being a writable directory, it must be this user's alone
+    (:func:`~gearsym.compile.verify.trust_problem`): another user who can write
+    there could plant a library that runs code when it is loaded.
+    """
     try:
-        directory.mkdir(parents=True, exist_ok=True)
+        directory.mkdir(mode=0o700, parents=True, exist_ok=True)
     except FileExistsError:
         return "is not a directory (a file is in the way)"
     except OSError as exc:
         return f"cannot be created ({exc.strerror or exc})"
+    trust = trust_problem(directory)
+    if trust:
+        return trust
     try:
         fd, probe = tempfile.mkstemp(prefix=".probe-", dir=directory)
         os.close(fd)
@@ -197,7 +205,7 @@ def _remove(paths: list[Path]) -> list[Path]:
 def clean_stale_files(root: Path, *, max_age: float = STALE_AGE, held: str | None = None) -> list[Path]:
     """Remove temporary build files older than ``max_age`` seconds; return those removed.
 
-    These (``.<key>.*.so``, ``.<key>.*.sha256``) are left by a process killed
+    These (``.<key>.*.so``, ``.<key>.*.sha256``, ``.<key>.*.json``) are left by a process killed
     during a build. A key's files are removed only while this process holds
     that key's lock (``held``, or taken here without waiting), so a build in
     progress elsewhere is never disturbed.
@@ -234,6 +242,10 @@ def clean_stale_files(root: Path, *, max_age: float = STALE_AGE, held: str | Non
 
 def _entry(library: Path, checksum: Path) -> tuple[str | None, str | None]:
     """``(problem, digest)`` of a cache entry: why it must not be loaded (or ``None``) and its bytes' SHA-256."""
+    for part in (library, checksum):
+        trust = trust_problem(part)
+        if trust:
+            return f"({part.name}) {trust}", None
     try:
         data = library.read_bytes()
     except FileNotFoundError:
@@ -255,6 +267,8 @@ def _build(key: str, root: Path, build: Callable[[Path], None], builder: str) ->
         os.close(fd)
         temporaries.append(Path(tmp))
         build(Path(tmp))
+        with contextlib.suppress(OSError):  # this user's alone, whatever the umask (see trust_problem)
+            os.chmod(tmp, 0o755)
         problem = library_problem(Path(tmp))
         if problem is not None:
             raise CompileError(f"{builder} reported success, but its output {problem}; nothing was cached")

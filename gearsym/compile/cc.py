@@ -22,8 +22,10 @@ def _candidates() -> tuple[str, ...]:
 
 
 def find_compiler() -> tuple[str, str] | None:
-    """``(path, version line)`` of ``$CC``, ``cc``, ``gcc`` or ``clang``; ``None`` if there is none.
+    """``(command, version line)`` of ``$CC``, ``cc``, ``gcc`` or ``clang``; ``None`` if there is none.
 
+    The command is the compiler's full path followed by any further words of
+    ``$CC`` (``CC="gcc -m64"`` keeps ``-m64``); it enters the cache key whole.
     The answer is remembered per value of ``$CC``.
     """
     return _probe(_candidates())
@@ -45,8 +47,28 @@ def _probe(candidates: tuple[str, ...]) -> tuple[str, str] | None:
         except (OSError, subprocess.SubprocessError):
             continue
         if out.returncode == 0:
-            return exe, (out.stdout.splitlines() or [""])[0]
+            return shlex.join([exe, *words[1:]]), (out.stdout.splitlines() or [""])[0]
     return None
+
+
+STALE_FOLDER_AGE = 3600.0
+"""Seconds after which a build folder left by a killed process (``gearsym-cc-*``) is removed."""
+
+
+def _sweep_build_folders() -> None:
+    """Remove this user's ``gearsym-cc-*`` build folders older than :data:`STALE_FOLDER_AGE` (a kill -9 leaves them)."""
+    import time
+
+    root = Path(tempfile.gettempdir())
+    now = time.time()
+    for folder in root.glob("gearsym-cc-*"):
+        try:
+            info = folder.lstat()
+            mine = not hasattr(os, "getuid") or info.st_uid == os.getuid()
+            if mine and folder.is_dir() and not folder.is_symlink() and now - info.st_mtime > STALE_FOLDER_AGE:
+                shutil.rmtree(folder, ignore_errors=True)
+        except OSError:
+            continue
 
 
 def compile_shared(sources: dict[str, str], target: Path, compiler: str, flags: list[str] = FLAGS) -> None:
@@ -58,6 +80,7 @@ def compile_shared(sources: dict[str, str], target: Path, compiler: str, flags: 
         The compiler could not be run or reported failure. Whether it wrote a
         sound library is checked by the cache (:mod:`gearsym.compile.cache`).
     """
+    _sweep_build_folders()
     with tempfile.TemporaryDirectory(prefix="gearsym-cc-") as tmp:
         files = []
         for name, text in sources.items():
@@ -65,7 +88,7 @@ def compile_shared(sources: dict[str, str], target: Path, compiler: str, flags: 
             src.write_text(text, encoding="utf-8")
             if src.suffix == ".c":
                 files.append(str(src))
-        cmd = [compiler, *flags, "-o", str(Path(target).resolve()), *files, "-lm"]
+        cmd = [*shlex.split(compiler), *flags, "-o", str(Path(target).resolve()), *files, "-lm"]
         try:
             proc = subprocess.run(cmd, capture_output=True, text=True, stdin=subprocess.DEVNULL)
         except OSError as exc:

@@ -53,20 +53,25 @@ class ModelTable(ctypes.Structure):
     _fields_ = [
         ("abi_version", ctypes.c_int),
         ("n_state", ctypes.c_int), ("n_param", ctypes.c_int), ("n_derived", ctypes.c_int),
-        ("n_switching", ctypes.c_int), ("n_time_events", ctypes.c_int),
+        ("n_switching", ctypes.c_int), ("n_time_events", ctypes.c_int), ("n_excite", ctypes.c_int),
         ("name", ctypes.c_char_p), ("model_hash", ctypes.c_char_p), ("names_json", ctypes.c_char_p),
         ("prepare", ctypes.CFUNCTYPE(None, _DOUBLE_P)),
-        ("field", ctypes.CFUNCTYPE(None, ctypes.c_double, _DOUBLE_P, _DOUBLE_P, _INT_P, _DOUBLE_P, _DOUBLE_P)),
-        ("switching", ctypes.CFUNCTYPE(None, ctypes.c_double, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P)),
-        ("switching_jac", ctypes.CFUNCTYPE(None, ctypes.c_double, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P)),
+        ("excite", ctypes.CFUNCTYPE(None, ctypes.c_double, _DOUBLE_P, _DOUBLE_P)),
+        ("field", ctypes.CFUNCTYPE(None, ctypes.c_double, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _INT_P, _DOUBLE_P,
+                                   _DOUBLE_P)),
+        ("switching", ctypes.CFUNCTYPE(None, ctypes.c_double, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P)),
+        ("switching_jac", ctypes.CFUNCTYPE(None, ctypes.c_double, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P,
+                                           _DOUBLE_P)),
+        ("surfaces", ctypes.CFUNCTYPE(None, ctypes.c_double, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P,
+                                      _DOUBLE_P)),
         ("period", ctypes.CFUNCTYPE(ctypes.c_double, _DOUBLE_P)),
         ("time_events", ctypes.CFUNCTYPE(None, _DOUBLE_P, _DOUBLE_P)),
     ]
 
 
-# gs_rk4 and gs_dp45 (templates/c/integrate.c): model, t0, t1, steps, y, p, Phi, rec, elog, elog_cap, opt, info
+# gs_rk4 and gs_dp45 (templates/c/integrate.c): model, t0, t1, steps, y, p, Phi, rec, elog, elog_cap, side, opt, info
 _INTEGRATOR_ARGS = [ctypes.POINTER(ModelTable), ctypes.c_double, ctypes.c_double, ctypes.c_int, _DOUBLE_P, _DOUBLE_P,
-                    _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, ctypes.c_int, _DOUBLE_P, _DOUBLE_P]
+                    _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, ctypes.c_int, _INT_P, _DOUBLE_P, _DOUBLE_P]
 
 
 class CLibrary:
@@ -94,9 +99,12 @@ class CLibrary:
     """
 
     kind = "c"
+    source: str | None = None
+    """The C source it was built from, when known (a worker that lacks the file rebuilds from it)."""
 
     def __init__(self, path: Path, name: str, *, model_hash: str | None = None):
         self.path = Path(path)
+        self.name = name
         try:
             lib = ctypes.CDLL(str(self.path))
         except OSError as exc:
@@ -153,13 +161,13 @@ class CLibrary:
     def field(self, t: float, y: np.ndarray, p: np.ndarray, side: np.ndarray | None, dy: np.ndarray | None,
               J: np.ndarray | None) -> None:
         side_p = None if side is None else side.ctypes.data_as(_INT_P)
-        self.table.field(t, self._ptr(y), self._ptr(p), side_p, self._ptr(dy), self._ptr(J))
+        self.table.field(t, self._ptr(y), self._ptr(p), None, side_p, self._ptr(dy), self._ptr(J))
 
     def switching(self, t: float, y: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
-        self.table.switching(t, self._ptr(y), self._ptr(p), self._ptr(out))
+        self.table.switching(t, self._ptr(y), self._ptr(p), None, self._ptr(out))
 
     def switching_jac(self, t: float, y: np.ndarray, p: np.ndarray, dhdy: np.ndarray, dhdt: np.ndarray) -> None:
-        self.table.switching_jac(t, self._ptr(y), self._ptr(p), self._ptr(dhdy), self._ptr(dhdt))
+        self.table.switching_jac(t, self._ptr(y), self._ptr(p), None, self._ptr(dhdy), self._ptr(dhdt))
 
     def prepare(self, p: np.ndarray) -> None:
         self.table.prepare(self._ptr(p))
@@ -197,6 +205,8 @@ class PyLibrary:
             raise CompileError(f"the generated Python module of '{name}' has ABI version "
                                f"{getattr(module, 'ABI_VERSION', None)!r}, not {ABI_VERSION}")
         self.module = module
+        self.source = source
+        self.name = name
         self.abi_version = module.ABI_VERSION
         self.names = {"state": module.STATE_NAMES, "param": module.PARAM_NAMES, "switching": module.SWITCHING_NAMES}
         self.model_hash = found
@@ -231,6 +241,16 @@ def integrator_sources() -> dict[str, str]:
     return {name: (folder / name).read_text(encoding="utf-8") for name in ("integrate.c", "gearsym_model.h")}
 
 
+def library_sources(c_source: str) -> dict[str, str]:
+    """What a model's library is compiled from: ``templates/c/unit.c``, one translation unit of the model and the
+    integrators (which then call the model directly, inlined), with the ABI header beside them."""
+    shipped = integrator_sources()
+    from gearsym.paths import templates_dir
+
+    return {"unit.c": (templates_dir() / "c" / "unit.c").read_text(encoding="utf-8"), "model_source.h": c_source,
+            "integrate_source.h": shipped["integrate.c"], "gearsym_model.h": shipped["gearsym_model.h"]}
+
+
 @dataclass(frozen=True)
 class BuildPlan:
     """How the C library of one source is built and cached: its key, the build and the builder's name."""
@@ -246,7 +266,7 @@ def c_build_plan(c_source: str) -> BuildPlan | None:
     if found is None:
         return None
     compiler, version = found
-    sources = {"model.c": c_source, **integrator_sources()}
+    sources = library_sources(c_source)
 
     def build(target: Path) -> None:
         compile_shared(sources, target, compiler)
@@ -277,7 +297,7 @@ def load_c(c_source: str, name: str, *, model_hash: str | None = None) -> tuple[
         return None
     path, built = cached_library(plan.key, plan.build, builder=plan.builder)
     try:
-        return CLibrary(path, name, model_hash=model_hash), built
+        return _with_source(CLibrary(path, name, model_hash=model_hash), c_source), built
     except LibraryMismatch as bad:
         say(f"the library {path} {bad.reason}; rebuilding it")
         try:
@@ -286,7 +306,66 @@ def load_c(c_source: str, name: str, *, model_hash: str | None = None) -> tuple[
             rejected = None
         path, built = cached_library(plan.key, plan.build, builder=plan.builder, reject=rejected)
     try:
-        return CLibrary(path, name, model_hash=model_hash), built
+        return _with_source(CLibrary(path, name, model_hash=model_hash), c_source), built
     except LibraryMismatch as again:
         raise CompileError(f"the library {path} built by {plan.builder} {again.reason}, even after a rebuild "
                            "(a gearsym bug worth reporting)") from None
+
+
+def _with_source(library: CLibrary, source: str) -> CLibrary:
+    library.source = source
+    return library
+
+
+# --- reopening in another process (a System received by a worker) ----------------------------------
+
+_reopened: dict[tuple, CLibrary | PyLibrary] = {}
+
+
+def reopen_c(path: str | Path, name: str, model_hash: str | None, source: str | None) -> CLibrary:
+    """The C library of a system pickled elsewhere: the same file if it is sound here, else rebuilt from ``source``.
+
+    Each library is opened once per process. The file is used only if its
+    bytes match the SHA-256 recorded beside it in the cache and it holds the
+    model hash; otherwise (another machine, a cleaned cache) ``source`` is
+    compiled into this process's cache, as :func:`load_c` does.
+
+    Raises
+    ------
+    CompileError
+        Neither the file nor the source gives a sound library.
+    """
+    from gearsym.compile.verify import library_problem
+
+    memo = ("c", str(path), name, model_hash)
+    if memo in _reopened:
+        return _reopened[memo]  # type: ignore[return-value]
+    path = Path(path)
+    library = None
+    try:
+        recorded = path.with_suffix(".sha256").read_text(encoding="ascii").strip()
+    except (OSError, UnicodeDecodeError):
+        recorded = None
+    if recorded is not None and library_problem(path, checksum=recorded) is None:
+        try:
+            library = CLibrary(path, name, model_hash=model_hash)
+        except LibraryMismatch:
+            library = None
+    if library is None and source is not None:
+        loaded = load_c(source, name, model_hash=model_hash)
+        library = loaded[0] if loaded is not None else None
+    if library is None:
+        raise CompileError(f"the library {path} of '{name}' cannot be reopened in this process "
+                           "(missing or changed, and no C source or compiler to rebuild it)")
+    if library.source is None:
+        library.source = source
+    _reopened[memo] = library
+    return library
+
+
+def reopen_python(source: str, name: str, model_hash: str | None) -> PyLibrary:
+    """The Python twin of a system pickled elsewhere, executed once per process."""
+    memo = ("python", digest(source.encode("utf-8")), name, model_hash)
+    if memo not in _reopened:
+        _reopened[memo] = PyLibrary(source, name, model_hash=model_hash)
+    return _reopened[memo]  # type: ignore[return-value]

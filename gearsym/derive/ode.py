@@ -13,9 +13,11 @@ from typing import Any
 
 import sympy as sp
 
+from gearsym.codegen.kernel import reserved_name_problems
 from gearsym.derive.conditions import tie_conditions
 from gearsym.derive.equations import Equations
 from gearsym.derive.jacobian import Switching
+from gearsym.derive.pipeline import checked_params
 from gearsym.errors import ModelFileError, OptionError
 from gearsym.models.ode import OdeSpec, parse
 
@@ -40,7 +42,13 @@ class OdeModel:
 
     name = property(lambda self: self.spec.name)
     title = property(lambda self: self.spec.title)
-    model_hash = property(lambda self: self.spec.content_hash)
+    @property
+    def model_hash(self) -> str:
+        """The model hash (:func:`gearsym.derive.pipeline.model_hash` of the file, form ``"ode"``)."""
+        from gearsym.derive.pipeline import model_hash
+
+        return model_hash(self.spec.content_hash, "ode")
+
     dimensional = property(lambda self: False)
     state_names = property(lambda self: tuple(s.name for s in self.equations.states))
     param_names = property(lambda self: tuple(p.name for p in self.equations.params))
@@ -58,11 +66,12 @@ class OdeModel:
     def compile(self, *, backend: str = "c", params: dict[str, float] | None = None, dimensional: bool = False):
         """Generate, compile (cached) and load; see :meth:`DerivedModel.compile`."""
         from gearsym.compile.system import build_system
+        from gearsym.loading import parameter_check
 
         if dimensional:
             raise OptionError(f"{self.name}: an ode model has no dimensional form")
-        return build_system(self.bundle, backend=backend, params=self.params | dict(params or {}),
-                            check=self.spec.check_parameters)
+        return build_system(self.bundle, backend=backend, params=self.params | checked_params(params),
+                            check=parameter_check(self))
 
     def text(self) -> str:
         eq = self.equations
@@ -105,8 +114,9 @@ def derive_ode(spec: OdeSpec) -> OdeModel:
     # The field reads the side of each surface, never the state: tie every condition to one.
     tied, problems = tie_conditions({f"equations.{s}": f for s, f in zip(spec.states, rhs)},
                                     [(s.name, s.expr) for s in switching], {*states, symbols[spec.time]})
-    if problems:
-        raise ModelFileError([f"{key}: {message}" for key, message in problems], source=spec.source)
+    reserved = reserved_name_problems([*spec.states, *(p for p, _ in spec.parameters)])
+    if problems or reserved:
+        raise ModelFileError([f"{key}: {message}" for key, message in problems] + reserved, source=spec.source)
     eq = Equations(name=spec.name, time=symbols[spec.time], states=states, rhs=tuple(tied.values()), params=params,
                    laws=(), excitations=(), events=(), dimensional=False, state_text=tuple(spec.states))
     return OdeModel(spec, eq, switching, period, rhs)
