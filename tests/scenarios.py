@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 import sympy as sp
@@ -197,3 +198,20 @@ def deadzone_field(zeta, b, Fm, F, omega):
         dz = y[0] - b if s[0] > 0 else (y[0] + b if s[1] < 0 else 0.0)
         return np.array([y[1], Fm + F * np.cos(omega * t) - 2 * zeta * y[1] - dz])
     return field
+
+
+# --- compiled systems shared by the chaos-tool tests (derivation and compilation are the slow part) ---
+
+ODE = Path(__file__).parent / "data" / "ode"
+
+
+@lru_cache(maxsize=None)
+def ode(name: str):
+    """A compiled ``tests/data/ode/<name>.toml`` model (C backend)."""
+    return derive(ODE / f"{name}.toml").compile(backend="c")
+
+
+@lru_cache(maxsize=None)
+def gear(name: str, options: tuple = ()):
+    """A compiled built-in gear model with convention ``options`` (C backend)."""
+    return derive(name, options=dict(options) or None).compile(backend="c")

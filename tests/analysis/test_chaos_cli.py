@@ -7,7 +7,7 @@ import pytest
 
 from gearsym.analysis import sweep as sweep_module
 from gearsym.cli.main import main
-from tests.analysis.systems import ODE
+from tests.scenarios import ODE
 
 GATE = str(ODE / "gate_oscillator.toml")
 LORENZ = str(ODE / "lorenz.toml")

@@ -8,7 +8,7 @@ import pytest
 from gearsym.analysis.classify import ClassifySettings, classify, converging, detect_period
 from gearsym.analysis.spectra import TimeSeriesSettings, amplitude_spectrum, timeseries
 from gearsym.errors import SettingsError
-from tests.analysis.systems import ode
+from tests.scenarios import ode
 
 
 def cycle(points, times):

@@ -24,7 +24,7 @@ import gearsym
 from gearsym.analysis.lyapunov import LyapunovSettings, block_statistics, lyapunov, qr_step
 from gearsym.analysis.shooting import shoot
 from gearsym.errors import SettingsError
-from tests.analysis.systems import gear, ode
+from tests.scenarios import gear, ode
 from tests.scenarios import gate_field, reference_orbit
 
 LORENZ_SPROTT = (0.906, 0.0, -14.572)

@@ -14,7 +14,7 @@ from gearsym.plot.bifurcation import plot_bifurcation
 from gearsym.plot.poincare import plot_poincare
 from gearsym.plot.resonance import plot_resonance, stability_runs
 from gearsym.plot.timeseries import plot_timeseries
-from tests.analysis.systems import ode
+from tests.scenarios import ode
 
 
 @pytest.fixture

@@ -11,7 +11,7 @@ from gearsym.analysis.poincare import (PhaseSection, PlaneSection, PoincareSetti
                                        poincare)
 from gearsym.analysis.shooting import shoot
 from gearsym.errors import SettingsError, UnforcedModelError
-from tests.analysis.systems import gear, ode
+from tests.scenarios import gear, ode
 from tests.scenarios import gate_field, piecewise_flow
 
 

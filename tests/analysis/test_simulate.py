@@ -14,7 +14,7 @@ from scipy.integrate import solve_ivp
 import gearsym
 from gearsym.engine.simulate import period_segments, simulate
 from gearsym.errors import ParameterError, SettingsError
-from tests.analysis.systems import ODE, gear, ode
+from tests.scenarios import ODE, gear, ode
 from tests.scenarios import AIHARA_NEITHER, gate_field, piecewise_flow
 
 

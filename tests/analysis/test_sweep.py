@@ -15,7 +15,7 @@ from gearsym.cli.chaos import ModelRef
 from gearsym.engine.executor import Executor
 from gearsym.errors import Interrupted, SettingsError, UnforcedModelError
 from gearsym.io.tables import write_table
-from tests.analysis.systems import ODE, gear, ode
+from tests.scenarios import ODE, gear, ode
 
 QUICK = SweepSettings(transient=300, record=16, lyapunov_periods=300)
 
