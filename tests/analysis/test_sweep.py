@@ -101,8 +101,19 @@ def test_fixed_start_on_two_worker_processes_equals_one_process():
     for a, b in zip(one.points, two.points):
         assert a.label == b.label
         np.testing.assert_allclose(a.samples, b.samples, atol=1e-13)
+    # a compiled System pickles (it reloads from the cache), so it goes to the workers itself
+    three = bifurcation_diagram(s, start=0.8, stop=1.2, step=0.2, ss=QUICK, fixed_start=True,
+                                executor=Executor(workers=2))
+    for a, c in zip(one.points, three.points):
+        assert a.label == c.label
+        np.testing.assert_allclose(a.samples, c.samples, atol=1e-13)
+
+
+def test_fixed_start_on_several_workers_refuses_a_system_that_does_not_pickle(monkeypatch):
+    monkeypatch.setattr(sweep_module, "_picklable", lambda value: False)
     with pytest.raises(SettingsError, match="needs a System that pickles, or a picklable source"):
-        bifurcation_diagram(s, start=0.8, stop=1.2, step=0.2, ss=QUICK, fixed_start=True, executor=Executor(workers=2))
+        bifurcation_diagram(ode("gate_oscillator"), start=0.8, stop=1.2, step=0.2, ss=QUICK, fixed_start=True,
+                            executor=Executor(workers=2))
 
 
 def test_ctrl_c_keeps_the_points_finished(monkeypatch):
