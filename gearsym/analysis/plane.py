@@ -1,28 +1,25 @@
 """Parameter planes: a quantity of the long-time motion over a grid of two parameters.
 
-Every point of the grid starts from the same state (fixed-start mode), runs
-``transient`` forcing periods, then ``record`` more, and gives:
+Every point of the grid starts from the same state (fixed-start mode) and is
+one point of a bifurcation diagram (:func:`gearsym.analysis.sweep.sweep_point`):
+``transient`` forcing periods are discarded, ``record`` stroboscopic samples
+(the state once per forcing period) are kept, and the point gets:
 
-* ``period``: the motion's period in forcing periods, read from the
-  stroboscopic samples (the state once per forcing period) after the
-  transient: the smallest ``p <= max_period`` with ``y[k + p] = y[k]`` for
-  every recorded ``k``, within ``tol`` relative to the size of the samples.
-  No such ``p``: ``nan``, labelled ``aperiodic`` (quasi-periodic, chaotic,
-  or still settling);
-* ``lambda1``: the largest Lyapunov exponent, per unit of the model's time,
-  from one tangent vector carried through the recorded periods with the
-  monodromy of each period (saltation included) and renormalised after each
-  one: ``lambda1 = sum(log |Phi_k v_k|) / (record * T)``.
+* ``period``: the motion's period in forcing periods, as the motion labels
+  read it from the samples (:func:`gearsym.analysis.classify.detect_period`,
+  up to ``max_period``, tolerance ``tol``); ``nan`` when there is none;
+* ``lambda1``: the largest Lyapunov exponent per unit of the model's time:
+  ``log |mu_max| / (n T)`` from the monodromy (saltation included) of a
+  period-n orbit, otherwise from one tangent vector carried through
+  ``record`` more periods with QR renormalisation
+  (:mod:`gearsym.analysis.lyapunov`).
 
-Each point also carries a motion label: ``period-p``, ``aperiodic``, or the
-status of an integration that failed there (``diverged``, ``sliding``,
-``chattering``, ...), with ``nan`` as its value. The points are independent
-tasks of an :class:`~gearsym.engine.executor.Executor`, so they run in
-parallel and give the same bits wherever they run.
-
-These minimal routines stand in until ``gearsym/analysis/classify.py`` (motion
-labels) and ``gearsym/analysis/lyapunov.py`` exist; the plane should then use
-them.
+Each point also carries the motion label of :mod:`gearsym.analysis.classify`
+(``period-n``, ``quasi-periodic``, ``chaotic``, ``unresolved``,
+``divergent``, ``failed``), with ``nan`` as its value where there is none.
+The points are independent tasks of an
+:class:`~gearsym.engine.executor.Executor`, so they run in parallel and give
+the same bits wherever they run.
 """
 
 from __future__ import annotations
@@ -34,12 +31,13 @@ from numbers import Integral, Real
 
 import numpy as np
 
+from gearsym.analysis.classify import ClassifySettings
 from gearsym.analysis.shooting import forcing_period_of
+from gearsym.analysis.sweep import SweepSettings, sweep_point
 from gearsym.compile.system import System
 from gearsym.engine.executor import Executor
-from gearsym.engine.integrate import flow
 from gearsym.engine.settings import Settings
-from gearsym.errors import IntegrationError, ParameterError, SettingsError
+from gearsym.errors import ParameterError, SettingsError
 
 QUANTITIES = ("period", "lambda1")
 MAX_POINTS = 1_000_000
@@ -114,12 +112,15 @@ class PlaneSettings:
         problems = []
         if self.quantity not in QUANTITIES:
             problems.append(f"quantity = {self.quantity!r} is not one of {', '.join(QUANTITIES)}")
-        for name, lo in (("transient", 0), ("record", 1), ("max_period", 1)):
+        for name, lo in (("transient", 0), ("record", 2), ("max_period", 1)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, Integral) or not lo <= value <= MAX_PERIODS:
                 problems.append(f"{name} must be a whole number in [{lo}, {MAX_PERIODS}], not {value!r}")
-        if not problems and self.max_period > self.record:
-            problems.append(f"max_period = {self.max_period} needs at least as many recorded periods, "
+        if not problems and self.quantity == "lambda1" and self.record < 20:
+            problems.append(f"record = {self.record}: lambda1 needs at least 20 recorded periods (one per block "
+                            "of its error estimate)")
+        if not problems and 2 * self.max_period > self.record:
+            problems.append(f"max_period = {self.max_period} needs at least twice as many recorded periods, "
                             f"not record = {self.record}")
         if isinstance(self.tol, bool) or not isinstance(self.tol, Real) or not (0 < self.tol < 1):
             problems.append(f"tol must be a number in (0, 1), not {self.tol!r}")
@@ -158,66 +159,22 @@ def grid(x: Axis, y: Axis) -> list[tuple[int, int, int, float, float]]:
     return [(iy * len(xs) + ix, ix, iy, xv, yv) for iy, yv in enumerate(ys) for ix, xv in enumerate(xs)]
 
 
-def stroboscopic_period(samples: np.ndarray, *, max_period: int, tol: float) -> int | None:
-    """The smallest ``p <= max_period`` with ``samples[k + p] == samples[k]`` within ``tol``, else ``None``.
-
-    Examples
-    --------
-    >>> s = np.array([[1.0], [2.0], [1.0], [2.0], [1.0]])
-    >>> stroboscopic_period(s, max_period=3, tol=1e-9)
-    2
-    """
-    samples = np.asarray(samples, dtype=float)
-    scale = 1.0 + float(np.max(np.abs(samples))) if samples.size else 1.0
-    for p in range(1, min(max_period, len(samples) - 1) + 1):
-        if float(np.max(np.abs(samples[p:] - samples[:-p]))) <= tol * scale:
-            return p
-    return None
-
-
 def evaluate(system: System, settings: Settings, plane: PlaneSettings) -> tuple[float, str]:
-    """``(value, label)`` of the plane's quantity for ``system`` (its own parameters), from the fixed start."""
-    T = forcing_period_of(system)
-    n = system.n_state
-    y = np.zeros(n) if plane.start is None else np.array(plane.start, dtype=float)
-    steps = settings.steps
-    try:
-        if plane.transient:
-            y = flow(system, y, 0.0, plane.transient * T, steps=plane.transient * steps, settings=settings).y
-        if plane.quantity == "period":
-            out = flow(system, y, 0.0, plane.record * T, steps=plane.record * steps, settings=settings, record=True)
-            strobe = out.samples[::steps]
-            lyapunov = None
-        else:
-            strobe, lyapunov = _tangent_periods(system, y, T, settings, plane.record)
-    except IntegrationError as err:
-        return math.nan, err.status or "failed"
-    p = stroboscopic_period(strobe, max_period=plane.max_period, tol=plane.tol)
-    label = "aperiodic" if p is None else f"period-{p}"
+    """``(value, label)`` of the plane's quantity for ``system`` (its own parameters), from the fixed start.
+
+    One fixed-start point of :func:`gearsym.analysis.sweep.sweep_point`: the
+    same transient, samples, exponent and motion label as a bifurcation
+    diagram's point, without the settle rule (every point costs the same).
+    """
+    forcing_period_of(system)  # an autonomous model is refused here, not labelled
+    ss = SweepSettings(transient=plane.transient, record=plane.record, settle=0,
+                       lyapunov_periods=plane.record if plane.quantity == "lambda1" else 0)
+    cs = ClassifySettings(period_tol=plane.tol, max_period=plane.max_period)
+    y0 = np.zeros(system.n_state) if plane.start is None else np.array(plane.start, dtype=float)
+    point = sweep_point(system, y0, sweep="fixed", value=math.nan, settings=settings, ss=ss, cs=cs)
     if plane.quantity == "period":
-        return (math.nan if p is None else float(p)), label
-    return lyapunov, label
-
-
-def _tangent_periods(system: System, y: np.ndarray, T: float, settings: Settings,
-                     record: int) -> tuple[np.ndarray, float]:
-    """Stroboscopic samples and ``lambda1`` over ``record`` periods: one tangent vector, renormalised each period."""
-    n = system.n_state
-    v = np.ones(n) / math.sqrt(n)
-    strobe = np.empty((record + 1, n))
-    strobe[0] = y
-    total = 0.0
-    for k in range(record):
-        out = flow(system, y, 0.0, T, steps=settings.steps, settings=settings, variational=True)
-        y = out.y
-        strobe[k + 1] = y
-        v = out.monodromy @ v
-        size = float(np.linalg.norm(v))
-        if not (math.isfinite(size) and size > 0):
-            return strobe, math.nan
-        total += math.log(size)
-        v /= size
-    return strobe, total / (record * T)
+        return (float(point.motion.period) if point.motion.period else math.nan), point.label
+    return point.lambda1, point.label
 
 
 def _point(shared: tuple, item: tuple) -> PlanePoint:

@@ -76,8 +76,11 @@ def _cross(args) -> list[str]:
         problems.append(f"--x and --y vary the same parameter '{args.x[0]}'")
     if args.x[3] * args.y[3] > MAX_GRID:
         problems.append(f"--x and --y make {args.x[3] * args.y[3]} points, more than {MAX_GRID}")
-    if args.max_period > args.record:
-        problems.append(f"--max-period {args.max_period} needs at least as many --record periods, not {args.record}")
+    if 2 * args.max_period > args.record:
+        problems.append(f"--max-period {args.max_period} needs at least twice as many --record periods, "
+                        f"not {args.record}")
+    if args.quantity == "lambda1" and args.record < 20:
+        problems.append(f"--record {args.record}: --quantity lambda1 needs at least 20 recorded periods")
     for option, periods in (("--transient", args.transient), ("--record", args.record)):
         if periods * args.steps > MAX_SPAN_STEPS:
             problems.append(f"{option} * --steps = {periods * args.steps} RK4 steps in one run, more than {MAX_SPAN_STEPS}")
@@ -104,8 +107,8 @@ def add_map(sub) -> None:
     c._steps_argument(p)
     v.option(p, "--transient", rule=v.whole(0, 10**7), default="500",
              help="forcing periods run from the fixed start before recording (default 500)")
-    v.option(p, "--record", rule=v.whole(1, 10**7), default="100",
-             help="forcing periods recorded at each point (default 100)")
+    v.option(p, "--record", rule=v.whole(2, 10**7), default="100",
+             help="stroboscopic samples recorded at each point, at least twice --max-period (default 100)")
     v.option(p, "--max-period", rule=v.whole(1, 10**4), default="16",
              help="the longest period recognised, in forcing periods (default 16)")
     v.option(p, "--workers", rule=v.whole(1, MAX_WORKERS), default="1",

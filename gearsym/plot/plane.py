@@ -18,14 +18,16 @@ from gearsym.errors import OutputError  # noqa: E402
 from gearsym.io.atomic import write_bytes  # noqa: E402
 
 FORMATS = ("png", "svg", "pdf")
+APERIODIC = ("quasi-periodic", "chaotic", "unresolved")
 QUANTITY_LABELS = {"period": "period (forcing periods)", "lambda1": "largest Lyapunov exponent λ1"}
 
 
 def _label_order(labels: set[str]) -> list[str]:
-    """period-1, period-2, ... by number, then aperiodic, then failures alphabetically."""
+    """period-1, period-2, ... by number, then the motions without a period, then failures alphabetically."""
     periodic = sorted((lab for lab in labels if lab.startswith("period-") and lab[7:].isdigit()), key=lambda s: int(s[7:]))
-    rest = sorted(labels - set(periodic) - {"aperiodic", ""})
-    return periodic + (["aperiodic"] if "aperiodic" in labels else []) + rest + ([""] if "" in labels else [])
+    other = [lab for lab in APERIODIC if lab in labels]
+    rest = sorted(labels - set(periodic) - set(other) - {""})
+    return periodic + other + rest + ([""] if "" in labels else [])
 
 
 def plot_plane(xs: Sequence[float], ys: Sequence[float], values: np.ndarray, labels: Sequence[Sequence[str]],
@@ -52,7 +54,8 @@ def plot_plane(xs: Sequence[float], ys: Sequence[float], values: np.ndarray, lab
     order = _label_order({lab for row in labels for lab in row})
     codes = np.array([[order.index(lab) for lab in row] for row in labels], dtype=float)
     palette = plt.get_cmap("tab10")
-    fixed = {"aperiodic": (0.3, 0.3, 0.3, 1.0), "": (1.0, 1.0, 1.0, 1.0)}
+    fixed = {"quasi-periodic": (0.55, 0.55, 0.55, 1.0), "chaotic": (0.15, 0.15, 0.15, 1.0),
+             "unresolved": (0.8, 0.8, 0.8, 1.0), "": (1.0, 1.0, 1.0, 1.0)}
     colours = [fixed.get(lab) or palette(k % 10) for k, lab in enumerate(order)]
     right.imshow(codes, origin="lower", aspect="auto", extent=extent, interpolation="nearest",
                  cmap=ListedColormap(colours), norm=BoundaryNorm(np.arange(len(order) + 1) - 0.5, len(order)))

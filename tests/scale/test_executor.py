@@ -68,7 +68,7 @@ def test_bad_executors_are_refused(kwargs, message):
 def small_plane(executor):
     system = load_system("neither_shaft")
     return parameter_plane(system, Axis("omega", 0.8, 2.4, 5), Axis("zeta", 0.05, 0.15, 2),
-                           plane=PlaneSettings(quantity="lambda1", transient=60, record=12, max_period=4),
+                           plane=PlaneSettings(quantity="lambda1", transient=60, record=20, max_period=4),
                            executor=executor)
 
 

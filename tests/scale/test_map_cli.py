@@ -20,7 +20,7 @@ from gearsym.loading import load_system
 
 ROOT = Path(__file__).parents[2]
 SMALL = ["map", "neither_shaft", "--x", "omega", "1.0", "2.2", "4", "--y", "zeta", "0.05", "0.15", "2",
-         "--transient", "80", "--record", "12", "--max-period", "4"]
+         "--transient", "80", "--record", "20", "--max-period", "4"]
 
 
 def rows_of(path):
@@ -54,7 +54,7 @@ def test_the_table_and_the_figure(tmp_path, capsys):
     # the same points as the Python API computes
     system = load_system("neither_shaft")
     points = parameter_plane(system, Axis("omega", 1.0, 2.2, 4), Axis("zeta", 0.05, 0.15, 2),
-                             plane=PlaneSettings(quantity="lambda1", transient=80, record=12, max_period=4))
+                             plane=PlaneSettings(quantity="lambda1", transient=80, record=20, max_period=4))
     assert [(float(r["omega"]), float(r["zeta"]), r["lambda1"], r["label"]) for r in rows] == \
         [(p.x, p.y, repr(p.value), p.label) for p in points]
     printed = capsys.readouterr().out
@@ -71,7 +71,7 @@ def test_two_workers_write_the_same_table(tmp_path):
 @pytest.mark.parametrize("extra, line", [
     (["--resume"], "--resume needs --out (the table to resume)"),
     (["--workers", "2", "--scheduler", "tcp://127.0.0.1:8786"], "give --workers (local processes) or --scheduler"),
-    (["--max-period", "20"], "--max-period 20 needs at least as many --record periods, not 12"),
+    (["--max-period", "20"], "--max-period 20 needs at least twice as many --record periods, not 20"),
     (["--workers", "0"], "--workers must be a whole number in [1, 256], not '0'"),
 ])
 def test_usage_errors_are_one_line_each(tmp_path, capsys, extra, line):
@@ -151,17 +151,17 @@ def test_a_partial_table_of_another_run_is_refused(tmp_path, capsys):
     partial.write_bytes(b"".join(out.read_bytes().splitlines(keepends=True)[:3]))
     partial.with_suffix(".json").write_text(out.with_suffix(".json").read_text())
     capsys.readouterr()
-    assert main([*SMALL[:-4], "--record", "16", "--max-period", "4", "--out", str(out), "--resume"]) == 2
+    assert main([*SMALL[:-4], "--record", "24", "--max-period", "4", "--out", str(out), "--resume"]) == 2
     err = capsys.readouterr().err
     assert f"cannot resume from {partial}: it was made by another run" in err
-    assert '"record": 12' in err and '"record": 16' in err and "Traceback" not in err
+    assert '"record": 20' in err and '"record": 24' in err and "Traceback" not in err
     assert partial.exists()  # left as it was
 
 
 def test_settings_of_the_api_reach_the_points():
     system = load_system("neither_shaft")
     a = parameter_plane(system, Axis("omega", 2.0, 2.2, 2), Axis("zeta", 0.1, 0.1, 1), settings=Settings(steps=256),
-                        plane=PlaneSettings(transient=40, record=8, max_period=2, quantity="lambda1"))
+                        plane=PlaneSettings(transient=40, record=20, max_period=2, quantity="lambda1"))
     b = parameter_plane(system, Axis("omega", 2.0, 2.2, 2), Axis("zeta", 0.1, 0.1, 1), settings=Settings(steps=512),
-                        plane=PlaneSettings(transient=40, record=8, max_period=2, quantity="lambda1"))
+                        plane=PlaneSettings(transient=40, record=20, max_period=2, quantity="lambda1"))
     assert [p.value for p in a] != [p.value for p in b]

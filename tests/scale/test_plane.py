@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gearsym.analysis.plane import (Axis, PlaneSettings, check_plane, evaluate, grid, parameter_plane,
-                                    stroboscopic_period)
+from gearsym.analysis.classify import detect_period
+from gearsym.analysis.plane import Axis, PlaneSettings, check_plane, evaluate, grid, parameter_plane
 from gearsym.analysis.shooting import shoot
 from gearsym.engine.settings import Settings
 from gearsym.errors import ParameterError, SettingsError
@@ -20,14 +20,14 @@ LINEAR = ROOT / "tests/data/ode/linear_oscillator.toml"
 def test_the_period_test_on_known_sequences():
     cycle = np.array([[1.0, 0.0], [2.0, 1.0], [3.0, -1.0]])
     samples = np.vstack([cycle] * 5)
-    assert stroboscopic_period(samples, max_period=8, tol=1e-12) == 3
-    assert stroboscopic_period(samples, max_period=2, tol=1e-12) is None
-    assert stroboscopic_period(np.ones((6, 2)) * 4.0, max_period=3, tol=1e-12) == 1
+    assert detect_period(samples, max_period=8, tol=1e-12) == 3
+    assert detect_period(samples, max_period=2, tol=1e-12) == 0
+    assert detect_period(np.ones((6, 2)) * 4.0, max_period=3, tol=1e-12) == 1
     noisy = samples + 1e-9 * np.arange(samples.size).reshape(samples.shape)
-    assert stroboscopic_period(noisy, max_period=8, tol=1e-6) == 3
-    assert stroboscopic_period(noisy, max_period=8, tol=1e-13) is None
+    assert detect_period(noisy, max_period=8, tol=1e-6) == 3
+    assert detect_period(noisy, max_period=8, tol=1e-13) == 0
     drifting = np.linspace(0, 1, 20)[:, None]
-    assert stroboscopic_period(drifting, max_period=5, tol=1e-6) is None
+    assert detect_period(drifting, max_period=5, tol=1e-6) == 0
 
 
 def test_axes_and_the_grid():
@@ -46,7 +46,7 @@ def test_axes_and_the_grid():
 def test_plane_settings_are_checked():
     with pytest.raises(SettingsError, match="quantity = 'lambda2' is not one of period, lambda1"):
         PlaneSettings(quantity="lambda2")
-    with pytest.raises(SettingsError, match="max_period = 20 needs at least as many recorded periods"):
+    with pytest.raises(SettingsError, match="max_period = 20 needs at least twice as many recorded periods"):
         PlaneSettings(record=10, max_period=20)
     with pytest.raises(SettingsError, match="tol must be a number in"):
         PlaneSettings(tol=0.0)
@@ -62,7 +62,7 @@ def test_a_linear_oscillator_is_period_one_with_lambda1_minus_zeta():
         value, label = evaluate(s, Settings(steps=512), PlaneSettings(quantity="lambda1", transient=200, record=300))
         assert label == "period-1"
         assert value == pytest.approx(-zeta, abs=2e-3)
-        assert evaluate(s, Settings(steps=256), PlaneSettings(transient=300, record=20)) == (1.0, "period-1")
+        assert evaluate(s, Settings(steps=256), PlaneSettings(transient=300, record=32)) == (1.0, "period-1")
 
 
 def test_the_period_agrees_with_shooting():
@@ -74,7 +74,7 @@ def test_the_period_agrees_with_shooting():
     double = shoot(system, multiple=2)
     assert double.converged and double.stable
     one = load_system("neither_shaft").with_params(omega=2.0)
-    assert evaluate(one, Settings(), PlaneSettings(transient=300, record=20)) == (1.0, "period-1")
+    assert evaluate(one, Settings(), PlaneSettings(transient=300, record=32)) == (1.0, "period-1")
     assert shoot(one, multiple=1).stable
 
 
@@ -84,10 +84,10 @@ def test_a_divergent_point_is_labelled_not_fatal(tmp_path):
                      '[parameters]\nw = 1.0\ng = 1.0\n[equations]\nx = "g*x*x + cos(w*t) + 1"\n')
     system = load_system(model)
     value, label = evaluate(system, Settings(steps=64), PlaneSettings(transient=50, record=5, max_period=2))
-    assert math.isnan(value) and label == "diverged"
+    assert math.isnan(value) and label == "divergent"
     points = parameter_plane(system, Axis("w", 1.0, 2.0, 2), Axis("g", -1.0, 1.0, 2), settings=Settings(steps=64),
                              plane=PlaneSettings(transient=20, record=4, max_period=2))
-    assert [p.label for p in points][2:] == ["diverged", "diverged"]
+    assert [p.label for p in points][2:] == ["divergent", "divergent"]
 
 
 def test_plane_problems_are_gathered_before_computing():
