@@ -65,11 +65,16 @@ def plot_resonance(branches: list[Branch], path: str | Path, *, param: str = "om
                 ax.plot(p.value, p.amplitude, "o", mfc="white", mec="blue", ms=6, zorder=5)
             elif p.label == "fold":
                 ax.plot(p.value, p.amplitude, "s", mfc="white", mec="green", ms=5, zorder=5)
-    handles = [plt.Line2D([], [], color="black", label="stable"), plt.Line2D([], [], color="red", label="unstable")]
+    stabilities = {colour for br in branches for colour, _ in stability_runs(br.points)}
+    handles = [plt.Line2D([], [], color=c, label=name) for c, name in (("black", "stable"), ("red", "unstable"))
+               if c in stabilities]
     for m in sorted({br.multiple for br in branches}):
         handles.append(plt.Line2D([], [], color="gray", ls=STYLES.get(m, "-"), label="main (1T)" if m == 1 else f"1/{m} subharmonic ({m}T)"))
-    handles += [plt.Line2D([], [], ls="", marker="o", mfc="white", mec="blue", label="period doubling"),
-                plt.Line2D([], [], ls="", marker="s", mfc="white", mec="green", label="fold")]
+    shown = {p.label for br in branches for p in br.points}
+    if "period-doubling" in shown:
+        handles.append(plt.Line2D([], [], ls="", marker="o", mfc="white", mec="blue", label="period doubling"))
+    if "fold" in shown:
+        handles.append(plt.Line2D([], [], ls="", marker="s", mfc="white", mec="green", label="fold"))
     ax.legend(handles=handles, fontsize=8, loc="best")
     ax.set_xlabel(param)
     ax.set_ylabel(ylabel)

@@ -47,6 +47,20 @@ def test_each_run_of_equal_stability_is_one_polyline_so_the_dashes_show(tmp_path
     assert drawn[0][0][-1] == drawn[1][0][0] and drawn[1][0][-1] == drawn[2][0][0]
 
 
+def test_the_legend_names_only_what_the_figure_shows(tmp_path, figures):
+    stable_only = branch(0, 1, [True] * 5)
+    plot_resonance([stable_only], tmp_path / "r.png")
+    names = [t.get_text() for t in figures[0].axes[0].get_legend().get_texts()]
+    assert names == ["stable", "main (1T)"]
+    marked = branch(0, 1, [True, True, False, True])
+    pts = list(marked.points)
+    pts[1] = BranchPoint(0, 1, pts[1].value, np.zeros(2), pts[1].amplitude, np.zeros(2, complex), True,
+                         "period-doubling")
+    plot_resonance([Branch(0, 1, pts)], tmp_path / "s.png")
+    names = [t.get_text() for t in figures[1].axes[0].get_legend().get_texts()]
+    assert names == ["stable", "unstable", "main (1T)", "period doubling"]
+
+
 def test_stability_runs_by_hand():
     pts = branch(0, 1, [False, True, True, True]).points
     assert [(c, [p.stable for p in r]) for c, r in stability_runs(pts)] == [("red", [False, True]),
