@@ -62,14 +62,19 @@ def save_curve(branches, *, out: Path | None, plot: Path | None, state_names: Se
     """Write the branch table (with its sidecar) and the figure, those asked for; return the paths written."""
     from gearsym.io.tables import write_branches
 
-    written: list[Path] = []
-    if out is not None:
-        written += write_branches(branches, out, state_names, meta | {"param": param})
-    if plot is not None:
+    from gearsym.io.atomic import write_each
+
+    def figure() -> list[Path]:
         from gearsym.plot.resonance import plot_resonance
 
-        written.append(plot_resonance(branches, plot, param=param, title=title))
-    return written
+        return [plot_resonance(branches, plot, param=param, title=title)]
+
+    writers = []
+    if out is not None:
+        writers.append(lambda: write_branches(branches, out, state_names, meta | {"param": param}))
+    if plot is not None:
+        writers.append(figure)
+    return write_each(writers)
 
 
 def count_points(branches) -> int:

@@ -282,13 +282,16 @@ def _row(point) -> list:
 
 def _report(points, x, y, args, model, system, *, table, meta) -> int:
     from gearsym.cli.results import DeferredSignals
+    from gearsym.io.atomic import write_each
 
     written: list[Path] = []
     with DeferredSignals() as deferred:
+        writers = []
         if table is not None:
-            written += table.finish([_row(p) for p in points], meta | {"complete": True})
+            writers.append(lambda: table.finish([_row(p) for p in points], meta | {"complete": True}))
         if args.plot is not None:
-            written.append(_plot(points, x, y, args, model))
+            writers.append(lambda: [_plot(points, x, y, args, model)])
+        written += write_each(writers)
         _summary(points, args.quantity, x, y)
     for path in written:
         print(f"wrote {printable(path)}", file=sys.stderr)

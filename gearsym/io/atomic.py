@@ -141,3 +141,38 @@ def _message(target: Path | None, err: OSError) -> str:
         return f"cannot write: {reason}"
     kept = "the previous file is unchanged" if target.exists() else "nothing was written"
     return f"cannot write {target}: {reason} ({kept})"
+
+
+def write_each(writers) -> list[Path]:
+    """Run every writer (a callable returning the paths it wrote), even after one fails; return all paths.
+
+    A command that writes a table and a figure keeps the table when the
+    figure cannot be written, and says so: if any writer raises
+    :class:`~gearsym.errors.OutputError`, the others still run, and one
+    ``OutputError`` is raised at the end with every failure and a line naming
+    the files that were written.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> def bad():
+    ...     raise OutputError("figure.png: no space left")
+    >>> try:
+    ...     write_each([lambda: [write_text(folder / "t.csv", "a\\n")], bad])
+    ... except OutputError as err:
+    ...     print(err.problems[-1].endswith("t.csv"))
+    True
+    """
+    written: list[Path] = []
+    problems: list[str] = []
+    for writer in writers:
+        try:
+            written += list(writer())
+        except OutputError as err:
+            problems += err.problems
+    if problems:
+        if written:
+            problems.append("written all the same: " + ", ".join(str(p) for p in written))
+        raise OutputError(problems)
+    return written

@@ -156,3 +156,19 @@ def test_old_build_folders_of_a_killed_compile_are_swept(tmp_path, monkeypatch):
     os.utime(old, (time.time() - 2 * cc.STALE_FOLDER_AGE,) * 2)
     cc._sweep_build_folders()
     assert not old.exists() and fresh.exists()
+
+
+def test_a_figure_that_cannot_be_written_keeps_the_table_and_says_so(tmp_path, capsys, monkeypatch):
+    import gearsym.plot.resonance as figure
+
+    def full_disk(*args, **kwargs):
+        raise gearsym.errors.OutputError("'curve.png': no space left on device")
+
+    monkeypatch.setattr(figure, "plot_resonance", full_disk)
+    out, plot = tmp_path / "curve.csv", tmp_path / "curve.png"
+    model = Path(__file__).parents[1] / "data" / "ode" / "linear_oscillator.toml"
+    code = main(["resonance", str(model), "--range", "0.8", "1.2", "--out", str(out), "--plot", str(plot)])
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in err
+    assert "no space left on device" in err and f"written all the same: {out}" in err
+    assert out.exists() and out.with_suffix(".json").exists() and not plot.exists()
