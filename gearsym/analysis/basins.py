@@ -1,0 +1,413 @@
+"""Basins of attraction: which attractor each start on a grid of two states reaches.
+
+Every cell of the grid is a start state: the two grid states take the
+cell's values, every other state its value in ``y0`` (rest, zeros, by
+default). Each start is integrated for ``transient`` forcing periods, then
+``record`` stroboscopic samples (at forcing phase 0) are taken and the motion
+is labelled (:func:`gearsym.analysis.sweep.sweep_point`, which uses
+:func:`gearsym.analysis.classify.classify` and the Lyapunov exponent for a
+motion with no period).
+
+A periodic motion of period ``n`` is then identified by shooting from the
+end state (:func:`gearsym.analysis.shooting.shoot`, ``multiple = n``): the
+orbit's *cycle* is its ``n`` stroboscopic points ``y*, phi_T(y*), ...,
+phi_{(n-1)T}(y*)``. Two cells reach the same periodic attractor when their
+cycles agree, point by point up to a cyclic shift (the same orbit seen from
+another of its points), within ``match_tol (1 + max |cycle|)``. If shooting
+does not converge, the recorded samples' last ``n`` points are the cycle.
+Chaotic motion, divergence and each other label (``quasi-periodic``,
+``unresolved``, ``failed``) are classes of their own.
+
+The cells run through :class:`~gearsym.engine.executor.Executor` (in chunks
+of cells per task), so several worker processes share the grid.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from gearsym.analysis.classify import ClassifySettings
+from gearsym.analysis.lyapunov import start_state
+from gearsym.analysis.plane import Axis
+from gearsym.analysis.progress import progress_bar
+from gearsym.analysis.shooting import ShootingSettings, forcing_period_of, shoot
+from gearsym.analysis.sweep import SweepSettings, sweep_point
+from gearsym.compile.system import System
+from gearsym.engine.executor import Executor
+from gearsym.engine.integrate import flow, steps_for
+from gearsym.engine.settings import Settings, check_fields
+from gearsym.errors import IntegrationError, Interrupted, SettingsError
+
+MAX_CELLS = 1_000_000
+CHUNK = 100
+"""Forcing periods of the transient per engine call (Ctrl-C is seen between calls)."""
+
+
+@dataclass(frozen=True)
+class BasinSettings:
+    """Per-cell work of a basin map and the matching tolerance (validated).
+
+    Attributes
+    ----------
+    transient : int
+        Forcing periods integrated from each start before recording (default 300).
+    record : int
+        Stroboscopic samples recorded and classified (default 32).
+    lyapunov_periods : int
+        Periods of tangent dynamics for a motion with no period (0: none; such a cell is ``unresolved``).
+    settle : int
+        Forcing periods, at most, that a motion with neither a period nor chaos is integrated further.
+    bound : float
+        A state whose largest entry exceeds this is ``divergent``.
+    match_tol : float
+        Two cycles are the same attractor when they agree within ``match_tol (1 + max |cycle|)``.
+    progress : bool
+        A progress bar on a terminal.
+    """
+
+    transient: int = 300
+    record: int = 32
+    lyapunov_periods: int = 300
+    settle: int = 1000
+    bound: float = 1e6
+    match_tol: float = 1e-5
+    progress: bool = False
+
+    def __post_init__(self) -> None:
+        problems: list[str] = []
+        check_fields(problems, {f.name: getattr(self, f.name) for f in fields(self)}, {
+            "transient": ("whole", 0, 10**8), "record": ("whole", 2, 10**6), "lyapunov_periods": ("whole", 0, 10**8),
+            "settle": ("whole", 0, 10**8), "bound": ("positive",), "match_tol": ("positive", 1.0),
+            "progress": ("flag",)})
+        if not problems and self.lyapunov_periods and self.lyapunov_periods < 20:
+            problems.append(f"lyapunov_periods = {self.lyapunov_periods}: at least 20, or 0 for none")
+        if problems:
+            raise SettingsError(problems)
+
+    def sweep(self, *, transient: int | None = None) -> SweepSettings:
+        """The per-start work as the sweep's settings."""
+        return SweepSettings(transient=self.transient if transient is None else transient, record=self.record, lyapunov_periods=self.lyapunov_periods,
+                             settle=self.settle, bound=self.bound)
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """Where one start went: the motion label and period, its end state, and the cycle when periodic.
+
+    ``shooting_state`` is the converged shooting state (``None`` when the
+    motion is not periodic or shooting failed); ``cycle`` the orbit's ``n``
+    stroboscopic points (from shooting, else from the samples).
+    """
+
+    label: str
+    period: int
+    reason: str
+    end_state: np.ndarray = field(repr=False)
+    shooting_state: np.ndarray | None = field(default=None, repr=False)
+    cycle: np.ndarray | None = field(default=None, repr=False)
+    stable: bool | None = None
+
+
+@dataclass(frozen=True)
+class Attractor:
+    """One attractor of a basin map.
+
+    Attributes
+    ----------
+    index : int
+        Its number in the map (``BasinMap.index`` holds these).
+    label : str
+        ``period-n``, ``chaotic``, ``divergent``, ``quasi-periodic``, ``unresolved`` or ``failed``.
+    period : int
+        ``n`` for a periodic attractor, else 0.
+    state : ndarray
+        A representative state: the end state of the first cell that reached it.
+    shooting_state : ndarray or None
+        The shooting state at forcing phase 0 (periodic and converged only).
+    cycle : ndarray or None
+        The ``n`` stroboscopic points of a periodic attractor, shape ``(n, n_state)``.
+    stable : bool or None
+        Floquet stability of the shot orbit.
+    cells : int
+        How many cells reach it.
+    """
+
+    index: int
+    label: str
+    period: int
+    state: np.ndarray = field(repr=False)
+    shooting_state: np.ndarray | None = field(default=None, repr=False)
+    cycle: np.ndarray | None = field(default=None, repr=False)
+    stable: bool | None = None
+    cells: int = 0
+
+    @property
+    def name(self) -> str:
+        """``A1: period-2 (stable)`` and the like, for legends and summaries."""
+        extra = {True: " (stable)", False: " (unstable)", None: ""}[self.stable]
+        return f"A{self.index}: {self.label}{extra}"
+
+
+@dataclass(frozen=True)
+class BasinMap:
+    """A basin map: the grid, the attractor index of every cell, and the attractors.
+
+    ``index[iy, ix]`` is the attractor reached from the start with
+    ``names[0] = xs[ix]``, ``names[1] = ys[iy]`` (``-1``: not computed, after
+    an interruption).
+    """
+
+    names: tuple[str, str]
+    xs: np.ndarray
+    ys: np.ndarray
+    index: np.ndarray
+    attractors: tuple[Attractor, ...]
+    base: np.ndarray
+    state_names: tuple[str, ...]
+    match_tol: float
+    complete: bool = True
+
+    def cell_of(self, state) -> tuple[int, int]:
+        """``(ix, iy)`` of the cell whose centre is nearest to ``state``'s two grid states."""
+        i, j = (self.state_names.index(n) for n in self.names)
+        state = np.asarray(state, dtype=float)
+        return int(np.argmin(np.abs(self.xs - state[i]))), int(np.argmin(np.abs(self.ys - state[j])))
+
+    def which(self, outcome: Outcome) -> int | None:
+        """The index of the attractor that ``outcome`` reached, or ``None`` if it is none of them."""
+        for a in self.attractors:
+            if _same(a, outcome, self.match_tol):
+                return a.index
+        return None
+
+    def columns(self) -> list[str]:
+        return ["ix", "iy", *self.names, "attractor", "label", "period"]
+
+    def rows(self) -> list[list]:
+        out = []
+        by_index = {a.index: a for a in self.attractors}
+        for iy, yv in enumerate(self.ys):
+            for ix, xv in enumerate(self.xs):
+                k = int(self.index[iy, ix])
+                a = by_index.get(k)
+                out.append([ix, iy, float(xv), float(yv), k, "" if a is None else a.label, 0 if a is None else a.period])
+        return out
+
+    def meta(self) -> dict:
+        """The attractors and the grid, for a table's sidecar."""
+        def vec(v):
+            return None if v is None else [float(x) for x in np.ravel(v)]
+        return {"grid": {n: {"start": float(v[0]), "stop": float(v[-1]), "count": len(v)}
+                         for n, v in zip(self.names, (self.xs, self.ys))},
+                "base_state": vec(self.base), "state_names": list(self.state_names), "match_tol": self.match_tol,
+                "complete": self.complete,
+                "attractors": [{"index": a.index, "label": a.label, "period": a.period, "cells": a.cells,
+                                "stable": a.stable, "state": vec(a.state), "shooting_state": vec(a.shooting_state),
+                                "cycle": None if a.cycle is None else [vec(p) for p in a.cycle]}
+                               for a in self.attractors]}
+
+
+def _cycle_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """The smallest max-norm distance between two cycles of equal length over the cyclic shifts of ``b``."""
+    return min(float(np.max(np.abs(a - np.roll(b, k, axis=0)))) for k in range(len(b)))
+
+
+def _same(a: Attractor, o: Outcome, tol: float) -> bool:
+    if a.label != o.label or a.period != o.period:
+        return False
+    if a.cycle is None or o.cycle is None:
+        return a.period == 0   # the non-periodic classes: one each
+    scale = 1.0 + max(float(np.max(np.abs(a.cycle))), float(np.max(np.abs(o.cycle))))
+    return _cycle_distance(a.cycle, o.cycle) <= tol * scale
+
+
+def cycle_of(system: System, state, period: int, settings: Settings) -> np.ndarray:
+    """The ``period`` stroboscopic points of the orbit through ``state`` (one forcing period apart)."""
+    T = forcing_period_of(system)
+    points = [np.array(state, dtype=float)]
+    for _ in range(period - 1):
+        points.append(flow(system, points[-1], 0.0, T, steps=steps_for(system, T, settings), settings=settings).y)
+    return np.array(points)
+
+
+class _Divergent(Exception):
+    pass
+
+
+def _transient(system: System, y: np.ndarray, periods: int, settings: Settings, bound: float) -> np.ndarray:
+    """The state after ``periods`` forcing periods, in calls of ``CHUNK`` periods, the bound checked after each."""
+    T = forcing_period_of(system)
+    done = 0
+    while done < periods:
+        k = min(CHUNK, periods - done)
+        y = flow(system, y, 0.0, k * T, steps=k * settings.steps, settings=settings).y
+        done += k
+        size = float(np.max(np.abs(y)))
+        if not size <= bound:
+            raise _Divergent(f"the state reached {size:.3g} after {done} periods of the transient, beyond the "
+                             f"bound {bound:g}")
+    return y
+
+
+def settle(system: System, y0, *, settings: Settings = Settings(), bs: BasinSettings = BasinSettings(),
+           cs: ClassifySettings = ClassifySettings()) -> Outcome:
+    """Where the start ``y0`` goes: integrate, classify and, if periodic, shoot from the end state.
+
+    Examples
+    --------
+    >>> import gearsym
+    >>> s = gearsym.derive("tests/data/ode/linear_oscillator.toml").compile(backend="c")
+    >>> o = settle(s, [1.0, 0.0], bs=BasinSettings(transient=200, record=4))
+    >>> o.label, o.period, o.stable
+    ('period-1', 1, True)
+    """
+    y = start_state(system, y0)
+    try:
+        y = _transient(system, y, bs.transient, settings, bs.bound)
+    except _Divergent as why:
+        return Outcome("divergent", 0, str(why), np.full(system.n_state, np.nan))
+    except IntegrationError as err:
+        label = "divergent" if err.status == "diverged" else "failed"
+        return Outcome(label, 0, f"{err.status or 'failed'}: {err}", np.full(system.n_state, np.nan))
+    point = sweep_point(system, y, sweep="fixed", value=math.nan, settings=settings,
+                        ss=bs.sweep(transient=0), cs=cs)
+    motion = point.motion
+    n = motion.period if motion.label.startswith("period-") else 0
+    if not n:
+        return Outcome(motion.label, 0, motion.reason, point.final_state)
+    orbit = shoot(system, point.final_state, multiple=n, settings=settings, shooting=ShootingSettings())
+    if orbit.converged and np.linalg.norm(orbit.state - point.final_state) <= 1e-3 * (
+            1 + np.linalg.norm(point.final_state)):
+        try:
+            cycle = cycle_of(system, orbit.state, n, settings)
+        except IntegrationError:
+            cycle = None
+        if cycle is not None:
+            return Outcome(motion.label, n, motion.reason, point.final_state, orbit.state, cycle, orbit.stable)
+    return Outcome(motion.label, n, f"{motion.reason}; shooting from the end state: {orbit.reason}",
+                   point.final_state, None, point.samples[-n:], None)
+
+
+def _cell(shared: tuple, item: tuple) -> Outcome:
+    """The executor's task: one start."""
+    system, settings, bs, cs, base, i, j = shared
+    _, xv, yv = item
+    y0 = np.array(base, dtype=float)
+    y0[i], y0[j] = xv, yv
+    return settle(system, y0, settings=settings, bs=bs, cs=cs)
+
+
+def _axis(system: System, spec, which: str, problems: list[str]) -> Axis | None:
+    try:
+        name, a, b, count = spec
+    except (TypeError, ValueError):
+        problems.append(f"{which} must be (state, start, stop, count), not {spec!r}")
+        return None
+    if name not in system.state_names:
+        problems.append(f"{which}: {name!r} is not a state of this model (states: {', '.join(system.state_names)})")
+    try:
+        axis = Axis(str(name), a, b, count)
+    except SettingsError as err:
+        problems += [f"{which}: {p}" for p in err.problems]
+        return None
+    if axis.count > 1 and axis.start == axis.stop:
+        problems.append(f"{which}: start and stop must differ for {axis.count} cells")
+    return axis
+
+
+def basins(system: System, *, grid: Sequence, y0=None, settings: Settings = Settings(),
+           bs: BasinSettings = BasinSettings(), cs: ClassifySettings = ClassifySettings(),
+           executor: Executor | None = None, on_cell: Callable[[int, Outcome], None] | None = None) -> BasinMap:
+    """The basin map of ``system`` (at its own parameters) over a grid of two states.
+
+    Parameters
+    ----------
+    system : System
+        A forced model.
+    grid : ((str, float, float, int), (str, float, float, int))
+        ``(state, start, stop, count)`` for the horizontal and the vertical axis.
+    y0 : array_like, optional
+        The values of the other states (rest, zeros, by default); its entries
+        for the two grid states are ignored.
+    settings, bs, cs
+        Integration, per-cell work and matching, and the motion labels' tolerances.
+    executor : Executor, optional
+        Where the cells run (default: this process).
+    on_cell : callable, optional
+        Called with ``(cell number, outcome)`` as each cell arrives, in grid order.
+
+    Raises
+    ------
+    Interrupted
+        Ctrl-C: ``partial`` holds the map of the cells finished (the others ``-1``).
+
+    Examples
+    --------
+    >>> import gearsym
+    >>> s = gearsym.derive("tests/data/ode/linear_oscillator.toml").compile(backend="c")
+    >>> m = basins(s, grid=(("x", -1, 1, 2), ("xd", -1, 1, 2)), bs=BasinSettings(transient=200, record=4))
+    >>> [a.name for a in m.attractors], m.index.tolist()
+    (['A0: period-1 (stable)'], [[0, 0], [0, 0]])
+    """
+    for name, value, kind in (("settings", settings, Settings), ("bs", bs, BasinSettings),
+                              ("cs", cs, ClassifySettings)):
+        if not isinstance(value, kind):
+            raise SettingsError(f"{name} must be a {kind.__name__} value, not {value!r}")
+    if not isinstance(system, System):
+        raise SettingsError(f"the system must be a compiled gearsym System, not {system!r}")
+    forcing_period_of(system)
+    problems: list[str] = []
+    if isinstance(grid, (str, bytes)) or len(grid) != 2:
+        raise SettingsError(f"grid must be two (state, start, stop, count) axes, not {grid!r}")
+    x, y = (_axis(system, spec, which, problems) for spec, which in zip(grid, ("the first grid axis",
+                                                                                "the second grid axis")))
+    if x is not None and y is not None:
+        if x.param == y.param:
+            problems.append(f"the two grid axes are the same state {x.param!r}")
+        elif x.count * y.count > MAX_CELLS:
+            problems.append(f"the grid has {x.count * y.count} cells, more than {MAX_CELLS}")
+    if problems:
+        raise SettingsError(problems)
+    base = start_state(system, y0)
+    i, j = system.state_names.index(x.param), system.state_names.index(y.param)
+    xs, ys = np.array(x.values()), np.array(y.values())
+    items = [(iy * len(xs) + ix, float(xv), float(yv)) for iy, yv in enumerate(ys) for ix, xv in enumerate(xs)]
+    index = np.full((len(ys), len(xs)), -1, dtype=int)
+    found: list[Attractor] = []
+    executor = executor or Executor()
+
+    def value(complete: bool) -> BasinMap:
+        return BasinMap((x.param, y.param), xs, ys, index.copy(), tuple(found), base, system.state_names,
+                        bs.match_tol, complete)
+
+    try:
+        with progress_bar(len(items), enabled=bs.progress, desc="cells") as bar:
+            shared = (system, settings, bs, cs, tuple(base), i, j)
+            for (k, _, _), outcome in zip(items, executor.map(_cell, items, shared=shared)):
+                index.flat[k] = _assign(found, outcome, bs.match_tol)
+                if on_cell is not None:
+                    on_cell(k, outcome)
+                bar.update()
+    except KeyboardInterrupt:
+        raise Interrupted(f"interrupted: {int(np.sum(index >= 0))} of {len(items)} cells done",
+                          partial=value(False)) from None
+    return value(True)
+
+
+def _assign(found: list[Attractor], outcome: Outcome, tol: float) -> int:
+    """The index of the attractor ``outcome`` reached; a new one is appended to ``found``."""
+    for k, a in enumerate(found):
+        if _same(a, outcome, tol):
+            found[k] = Attractor(a.index, a.label, a.period, a.state, a.shooting_state, a.cycle, a.stable,
+                                 a.cells + 1)
+            return a.index
+    found.append(Attractor(len(found), outcome.label, outcome.period, outcome.end_state, outcome.shooting_state,
+                           outcome.cycle, outcome.stable, 1))
+    return len(found) - 1
+
+
+__all__ = ["Attractor", "BasinMap", "BasinSettings", "Outcome", "basins", "cycle_of", "settle"]
