@@ -1,0 +1,463 @@
+"""Stability charts: every fold, period-doubling and Neimark-Sacker locus in a box of two parameters.
+
+The chart of ``system`` over ``x in [a, b]``, ``y in [c, d]`` is built in
+four steps:
+
+1. **Seeds.** Resonance curves in ``x`` over ``[a, b]``
+   (:func:`~gearsym.analysis.continuation.resonance_curve`, with the
+   period-doubled branches of ``subharmonics``) at ``seeds`` values of ``y``
+   spread inside ``[c, d]``. Their fold, period-doubling and Neimark-Sacker
+   points are the seeds; a labelled point whose multipliers do not show the
+   bifurcation (a doubled branch closing at its parent's period doubling,
+   where the doubled orbit has a multiplier at +1) is dropped.
+2. **Loci.** Each seed is continued both ways in ``(x, y)``
+   (:func:`~gearsym.analysis.loci.continue_locus`), clipped to the box. A
+   seed that lies on a locus already traced (same kind and period: the
+   locus, read at the seed's ``y`` and corrected onto itself there, passes
+   through the seed's ``x`` within ``same_tol``) is not traced again, so
+   each curve is drawn once.
+3. **Regions.** The box is rasterised (``resolution`` cells a side); the
+   cells that a locus passes through are walls, and the connected sets of
+   the other cells (side neighbours) are the regions. Regions smaller than
+   ``min_region`` of the box are slivers along a locus and get no label.
+4. **Labels.** One start per region, at its deepest cell (farthest from
+   walls and edges), is integrated from ``y0`` (rest by default),
+   classified and, if periodic, shot
+   (:func:`gearsym.analysis.basins.settle`, which uses the sweep's
+   classification and Lyapunov exponent). Where several attractors coexist
+   the label is that of the one reached from ``y0``. The starts run through
+   :class:`~gearsym.engine.executor.Executor`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from gearsym.analysis.basins import BasinSettings, settle
+from gearsym.analysis.classify import ClassifySettings
+from gearsym.analysis.continuation import ContinuationSettings, resonance_curve
+from gearsym.analysis.loci import KINDS, LocusPoint, LocusSettings, continue_locus, locus_point
+from gearsym.analysis.plane import Axis, check_plane
+from gearsym.compile.system import System
+from gearsym.engine.executor import Executor
+from gearsym.engine.settings import Settings, check_fields
+from gearsym.errors import GearsymError, Interrupted, SettingsError
+
+CHART_LOCUS = LocusSettings(max_points=300)
+"""The chart's locus settings: fewer points than a single locus run, so that a locus that cannot get past a
+corner of a non-smooth system stops early."""
+ALIASES = {"fold": "fold", "pd": "period-doubling", "ns": "neimark-sacker",
+           "period-doubling": "period-doubling", "neimark-sacker": "neimark-sacker"}
+"""Short and long names of the locus kinds."""
+SHORT = {"fold": "fold", "period-doubling": "pd", "neimark-sacker": "ns"}
+
+
+@dataclass(frozen=True)
+class ChartSettings:
+    """What a chart computes (validated).
+
+    Attributes
+    ----------
+    seeds : int
+        Resonance curves (values of ``y``) that seed the loci (default 3).
+    subharmonics : tuple of int
+        Period multiples of the seeding curves' doubled branches (default ``(2,)``).
+    resolution : int
+        Raster cells along each axis for the regions (default 160).
+    min_region : float
+        Regions smaller than this fraction of the box get no label (default 0.002).
+    same_tol : float
+        A seed within ``same_tol (1 + |x|)`` of a traced locus of its kind and period is on it (default 1e-5).
+    multiplier_tol : float
+        A fold or period-doubling seed needs a multiplier within this of +1 or -1 (default 1e-3); a
+        Neimark-Sacker seed a complex pair within 10 times this of the unit circle... or 0.05, the larger.
+    transient, record, lyapunov_periods : int
+        The region starts' work (see :class:`~gearsym.analysis.basins.BasinSettings`).
+    """
+
+    seeds: int = 3
+    subharmonics: tuple[int, ...] = (2,)
+    resolution: int = 160
+    min_region: float = 0.002
+    same_tol: float = 1e-5
+    multiplier_tol: float = 1e-3
+    transient: int = 500
+    record: int = 32
+    lyapunov_periods: int = 500
+
+    def __post_init__(self) -> None:
+        problems: list[str] = []
+        check_fields(problems, {f.name: getattr(self, f.name) for f in fields(self)}, {
+            "seeds": ("whole", 1, 1000), "resolution": ("whole", 8, 4000), "min_region": ("positive", 1.0),
+            "same_tol": ("positive", 1.0), "multiplier_tol": ("positive", 1.0), "transient": ("whole", 0, 10**8),
+            "record": ("whole", 2, 10**6), "lyapunov_periods": ("whole", 0, 10**8)})
+        try:
+            ContinuationSettings(subharmonics=self.subharmonics)
+        except SettingsError as err:
+            problems += list(err.problems)
+        if problems:
+            raise SettingsError(problems)
+
+    def basin(self) -> BasinSettings:
+        return BasinSettings(transient=self.transient, record=self.record, lyapunov_periods=self.lyapunov_periods)
+
+    def as_dict(self) -> dict:
+        return {f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v) for f in fields(self)}
+
+
+@dataclass(frozen=True)
+class Seed:
+    """A bifurcation point of a seeding resonance curve and what became of it (``note``)."""
+
+    kind: str
+    multiple: int
+    x: float
+    y: float
+    state: np.ndarray = field(repr=False)
+    locus: int | None = None
+    note: str = ""
+
+
+@dataclass(frozen=True)
+class ChartLocus:
+    """One locus of a chart: its kind, the orbit's period (forcing periods), its points in order, how its ends ended."""
+
+    id: int
+    kind: str
+    multiple: int
+    points: tuple[LocusPoint, ...] = field(repr=False)
+    ends: tuple[str, str] = ("", "")
+
+    @property
+    def xy(self) -> np.ndarray:
+        return np.array([(p.x, p.y) for p in self.points]).reshape(-1, 2)
+
+    @property
+    def codim2(self) -> tuple[LocusPoint, ...]:
+        """The labelled codimension-2 points (cusp, fold-flip, 1:2 and 1:1 resonance)."""
+        return tuple(p for p in self.points if p.label)
+
+    @property
+    def name(self) -> str:
+        return f"{self.kind} ({self.multiple}T)"
+
+
+@dataclass(frozen=True)
+class Region:
+    """A region between the loci: its sample point and the motion found there."""
+
+    id: int
+    x: float
+    y: float
+    label: str
+    period: int
+    reason: str
+    cells: int
+    stable: bool | None = None
+
+
+@dataclass(frozen=True)
+class Chart:
+    """A stability chart: the box, the loci, the labelled regions and the seeds they came from.
+
+    ``region_map[iy, ix]`` is the region id of each raster cell (``-1``: a
+    wall or an unlabelled sliver), ``x``, ``y`` are ``(name, lo, hi)``.
+    """
+
+    x: tuple[str, float, float]
+    y: tuple[str, float, float]
+    loci: tuple[ChartLocus, ...]
+    regions: tuple[Region, ...]
+    seeds: tuple[Seed, ...]
+    region_map: np.ndarray = field(repr=False)
+    complete: bool = True
+
+    def columns(self) -> list[str]:
+        names = [self.x[0], self.y[0]]
+        if names[0] == names[1]:   # pragma: no cover - refused earlier
+            names = [f"{names[0]}_x", f"{names[1]}_y"]
+        for k, n in enumerate(names):
+            if n in ("locus", "kind", "multiple", "point", "codim2"):
+                names[k] = f"{n}_param"
+        return ["locus", "kind", "multiple", "point", *names, "codim2"]
+
+    def rows(self) -> list[list]:
+        return [[L.id, L.kind, L.multiple, k, p.x, p.y, p.label] for L in self.loci for k, p in enumerate(L.points)]
+
+    def meta(self) -> dict:
+        return {"x": {"param": self.x[0], "start": self.x[1], "stop": self.x[2]},
+                "y": {"param": self.y[0], "start": self.y[1], "stop": self.y[2]}, "complete": self.complete,
+                "loci": [{"id": L.id, "kind": L.kind, "multiple": L.multiple, "points": len(L.points),
+                          "ends": list(L.ends)} for L in self.loci],
+                "regions": [{"id": r.id, self.x[0]: r.x, self.y[0]: r.y, "label": r.label, "period": r.period,
+                             "stable": r.stable, "cells": r.cells, "reason": r.reason} for r in self.regions],
+                "seeds": [{"kind": s.kind, "multiple": s.multiple, self.x[0]: s.x, self.y[0]: s.y, "locus": s.locus,
+                           "note": s.note} for s in self.seeds]}
+
+
+def kinds_of(names: Sequence[str]) -> tuple[str, ...]:
+    """Locus kinds from their short (``fold``, ``pd``, ``ns``) or long names; :class:`SettingsError` if unknown.
+
+    Examples
+    --------
+    >>> kinds_of(["pd", "fold"])
+    ('fold', 'period-doubling')
+    """
+    unknown = [n for n in names if n not in ALIASES]
+    if unknown:
+        raise SettingsError([f"{n!r} is not a locus kind (fold, pd, ns)" for n in unknown])
+    if not names:
+        raise SettingsError("at least one locus kind is needed (fold, pd, ns)")
+    wanted = {ALIASES[n] for n in names}
+    return tuple(k for k in KINDS if k in wanted)
+
+
+def seed_values(lo: float, hi: float, count: int) -> list[float]:
+    """``count`` values spread inside ``[lo, hi]``: the midpoints of ``count`` equal parts.
+
+    Examples
+    --------
+    >>> seed_values(0.0, 1.0, 2)
+    [0.25, 0.75]
+    """
+    return [lo + (hi - lo) * (k + 0.5) / count for k in range(count)]
+
+
+def _shows(kind: str, multipliers: np.ndarray, tol: float) -> bool:
+    mu = np.asarray(multipliers)
+    if kind == "fold":
+        return bool(np.min(np.abs(mu - 1)) < tol)
+    if kind == "period-doubling":
+        return bool(np.min(np.abs(mu + 1)) < tol)
+    pair = [z for z in mu if abs(z.imag) > 1e-8]
+    return bool(pair) and min(abs(abs(z) - 1) for z in pair) < max(10 * tol, 0.05)
+
+
+def _seeds_of(system: System, xname: str, lo: float, hi: float, yname: str, yv: float, kinds, cs: ChartSettings,
+              settings: Settings) -> list[Seed]:
+    at = system.with_params(**{yname: yv})
+    cont = ContinuationSettings(subharmonics=cs.subharmonics)
+    try:
+        branches = resonance_curve(at, param=xname, start=lo, stop=hi, settings=settings, cont=cont)
+    except Interrupted:
+        raise
+    except GearsymError as err:
+        return [Seed("none", 1, math.nan, yv, np.empty(0), None, f"the resonance curve failed: {err}")]
+    seeds = []
+    for br in branches:
+        for p in br.points:
+            if p.label in kinds and _shows(p.label, p.multipliers, cs.multiplier_tol):
+                seeds.append(Seed(p.label, br.multiple, p.value, yv, p.state))
+    return seeds
+
+
+def _on(system: System, L: ChartLocus, names: tuple[str, str], seed: Seed, settings: Settings, tol: float) -> bool:
+    """Whether ``seed`` lies on ``L``: the locus read at the seed's ``y``, each crossing corrected onto it."""
+    if L.kind != seed.kind or L.multiple != seed.multiple:
+        return False
+    xname, yname = names
+    for a, b in zip(L.points, L.points[1:]):
+        if (a.y - seed.y) * (b.y - seed.y) > 0 or a.y == b.y:
+            continue
+        w = (seed.y - a.y) / (b.y - a.y)
+        guess = a.x + w * (b.x - a.x)
+        if abs(guess - seed.x) > 0.05 * (1 + abs(seed.x)):
+            continue
+        try:
+            P = locus_point(system, kind=L.kind, x=xname, y=yname, start=(guess, seed.y),
+                            state=a.state + w * (b.state - a.state), multiple=L.multiple, settings=settings)
+        except GearsymError:
+            continue
+        if abs(P.x - seed.x) <= tol * (1 + abs(seed.x)):
+            return True
+    return False
+
+
+def _trace(system: System, seed: Seed, xname: str, yname: str, box, settings: Settings,
+           ls: LocusSettings) -> tuple[list[LocusPoint], tuple[str, str]]:
+    kwargs = dict(kind=seed.kind, x=xname, y=yname, start=(seed.x, seed.y), state=seed.state, multiple=seed.multiple,
+                  bounds=box, settings=settings, locus=ls)
+    down = continue_locus(system, direction=-1.0, **kwargs)
+    up = continue_locus(system, direction=1.0, **kwargs)
+    return down.points[::-1] + up.points[1:], (str(down.end), str(up.end))
+
+
+def _walls(loci: Sequence[ChartLocus], box, resolution: int) -> np.ndarray:
+    """The raster cells that a locus passes through (every segment sampled at a quarter cell)."""
+    (x0, x1), (y0, y1) = box
+    wall = np.zeros((resolution, resolution), dtype=bool)
+    for L in loci:
+        xy = L.xy
+        if len(xy) == 0:
+            continue
+        u = (xy[:, 0] - x0) / (x1 - x0) * resolution
+        v = (xy[:, 1] - y0) / (y1 - y0) * resolution
+        pts = [np.array([[u[0], v[0]]])]
+        for k in range(len(u) - 1):
+            n = max(2, int(math.ceil(4 * max(abs(u[k + 1] - u[k]), abs(v[k + 1] - v[k])))) + 1)
+            s = np.linspace(0.0, 1.0, n)
+            pts.append(np.column_stack([u[k] + s * (u[k + 1] - u[k]), v[k] + s * (v[k + 1] - v[k])]))
+        P = np.vstack(pts)
+        ix = np.clip(np.floor(P[:, 0]).astype(int), 0, resolution - 1)
+        iy = np.clip(np.floor(P[:, 1]).astype(int), 0, resolution - 1)
+        inside = (P[:, 0] >= 0) & (P[:, 0] <= resolution) & (P[:, 1] >= 0) & (P[:, 1] <= resolution)
+        wall[iy[inside], ix[inside]] = True
+    return wall
+
+
+def regions_of(loci: Sequence[ChartLocus], box, *, resolution: int, min_region: float):
+    """``(region_map, samples)``: the region id of each raster cell and each region's ``(x, y, cells)``.
+
+    Regions are numbered by size, largest first; cells of walls and of
+    regions below ``min_region`` of the box are ``-1``.
+    """
+    from scipy import ndimage
+
+    (x0, x1), (y0, y1) = box
+    wall = _walls(loci, box, resolution)
+    labels, count = ndimage.label(~wall)
+    sizes = np.bincount(labels.ravel(), minlength=count + 1)
+    keep = [k for k in range(1, count + 1) if sizes[k] >= min_region * resolution * resolution]
+    keep.sort(key=lambda k: -sizes[k])
+    out = np.full(labels.shape, -1, dtype=int)
+    samples = []
+    for rid, k in enumerate(keep):
+        mask = labels == k
+        out[mask] = rid
+        depth = ndimage.distance_transform_edt(np.pad(mask, 1))[1:-1, 1:-1]
+        iy, ix = np.unravel_index(int(np.argmax(depth)), depth.shape)
+        samples.append((x0 + (ix + 0.5) * (x1 - x0) / resolution, y0 + (iy + 0.5) * (y1 - y0) / resolution,
+                        int(sizes[k])))
+    return out, samples
+
+
+def _region_task(shared: tuple, item: tuple):
+    system, xname, yname, y0, settings, bs, cs = shared
+    xv, yv = item
+    return settle(system.with_params(**{xname: xv, yname: yv}), y0, settings=settings, bs=bs, cs=cs)
+
+
+def stability_chart(system: System, *, x: tuple[str, float, float], y: tuple[str, float, float],
+                    loci: Sequence[str] = ("fold", "pd", "ns"), y0=None, settings: Settings = Settings(),
+                    chart: ChartSettings = ChartSettings(), locus: LocusSettings = CHART_LOCUS,
+                    cs: ClassifySettings = ClassifySettings(), executor: Executor | None = None,
+                    log: Callable[[str], None] | None = None) -> Chart:
+    """The stability chart of ``system`` in the box ``x = (name, a, b)``, ``y = (name, c, d)``.
+
+    Parameters
+    ----------
+    system : System
+        A forced model; its other parameters stay as they are.
+    x, y : (str, float, float)
+        The two parameters and their ranges.
+    loci : sequence of str
+        The kinds drawn: ``fold``, ``pd`` (period doubling), ``ns`` (Neimark-Sacker), or their long names.
+    y0 : array_like, optional
+        The start of each region's sample simulation (rest by default).
+    settings, chart, locus, cs
+        Integration; seeds, regions and region starts; locus continuation; motion labels.
+    executor : Executor, optional
+        Where the region starts run.
+    log : callable, optional
+        Called with one line of text per step done (progress).
+
+    Returns
+    -------
+    Chart
+
+    Raises
+    ------
+    Interrupted
+        Ctrl-C: ``partial`` holds the chart of the loci traced so far (no regions).
+
+    Examples
+    --------
+    >>> import gearsym
+    >>> s = gearsym.derive("tests/data/ode/duffing.toml").compile(backend="c")
+    >>> c = stability_chart(s, x=("omega", 0.8, 2.2), y=("F", 0.2, 0.4), loci=["fold"],
+    ...                     chart=ChartSettings(seeds=1, subharmonics=(), resolution=40))
+    >>> [L.name for L in c.loci], sorted(r.label for r in c.regions)
+    (['fold (1T)'], ['period-1', 'period-1'])
+    """
+    for name, value, kind in (("settings", settings, Settings), ("chart", chart, ChartSettings),
+                              ("locus", locus, LocusSettings), ("cs", cs, ClassifySettings)):
+        if not isinstance(value, kind):
+            raise SettingsError(f"{name} must be a {kind.__name__} value, not {value!r}")
+    if not isinstance(system, System):
+        raise SettingsError(f"the system must be a compiled gearsym System, not {system!r}")
+    kinds = kinds_of(list(loci))
+    problems = []
+    for spec, which in ((x, "x"), (y, "y")):
+        if not (isinstance(spec, tuple) and len(spec) == 3 and isinstance(spec[0], str)):
+            problems.append(f"{which} must be (name, start, stop), not {spec!r}")
+        elif not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in spec[1:]):
+            problems.append(f"{which}: the range must be two finite numbers, not {spec[1:]!r}")
+        elif spec[1] == spec[2]:
+            problems.append(f"{which}: the range must not be empty ({spec[1]} to {spec[2]})")
+    if problems:
+        raise SettingsError(problems)
+    check_plane(system, Axis(x[0], x[1], x[2], 2), Axis(y[0], y[1], y[2], 2))
+    xname, yname = x[0], y[0]
+    xlo, xhi = sorted(map(float, x[1:]))
+    ylo, yhi = sorted(map(float, y[1:]))
+    box = {xname: (xlo, xhi), yname: (ylo, yhi)}
+    say = log or (lambda text: None)
+    seeds: list[Seed] = []
+    traced: list[ChartLocus] = []
+    empty = np.full((chart.resolution, chart.resolution), -1, dtype=int)
+
+    def partial() -> Chart:
+        return Chart((xname, float(x[1]), float(x[2])), (yname, float(y[1]), float(y[2])), tuple(traced), (),
+                     tuple(seeds), empty, False)
+
+    try:
+        for yv in seed_values(ylo, yhi, chart.seeds):
+            found = _seeds_of(system, xname, xlo, xhi, yname, yv, kinds, chart, settings)
+            say(f"resonance curve at {yname} = {yv:.6g}: {len(found)} seed(s) "
+                + ", ".join(f"{s.kind} ({s.multiple}T) at {s.x:.6g}" for s in found if s.kind != "none"))
+            for seed in found:
+                if seed.kind == "none":
+                    seeds.append(seed)
+                    continue
+                on = next((L for L in traced if _on(system, L, (xname, yname), seed, settings, chart.same_tol)), None)
+                if on is not None:
+                    seeds.append(Seed(seed.kind, seed.multiple, seed.x, seed.y, seed.state, on.id,
+                                      f"on locus {on.id}, already traced"))
+                    continue
+                try:
+                    points, ends = _trace(system, seed, xname, yname, box, settings, locus)
+                except Interrupted:
+                    raise
+                except GearsymError as err:
+                    seeds.append(Seed(seed.kind, seed.multiple, seed.x, seed.y, seed.state, None,
+                                      f"not continued: {err}"))
+                    say(f"  {seed.kind} ({seed.multiple}T) at {xname} = {seed.x:.6g}: not continued ({err})")
+                    continue
+                L = ChartLocus(len(traced), seed.kind, seed.multiple, tuple(points), ends)
+                traced.append(L)
+                seeds.append(Seed(seed.kind, seed.multiple, seed.x, seed.y, seed.state, L.id, f"traced as locus {L.id}"))
+                marks = ", ".join(f"{p.label} at ({p.x:.6g}, {p.y:.6g})" for p in L.codim2)
+                say(f"  locus {L.id}: {L.name}, {len(points)} points; ends: {ends[0]}; {ends[1]}"
+                    + (f"; {marks}" if marks else ""))
+        region_map, samples = regions_of(traced, ((xlo, xhi), (ylo, yhi)), resolution=chart.resolution,
+                                         min_region=chart.min_region)
+        say(f"{len(samples)} region(s); labelling one start in each")
+        executor = executor or Executor()
+        shared = (system, xname, yname, y0, settings, chart.basin(), cs)
+        regions = []
+        for rid, ((xv, yv, cells), o) in enumerate(zip(samples, executor.map(_region_task, [s[:2] for s in samples],
+                                                                            shared=shared))):
+            regions.append(Region(rid, float(xv), float(yv), o.label, o.period, o.reason, cells, o.stable))
+            say(f"  region {rid} at {xname} = {xv:.6g}, {yname} = {yv:.6g}: {o.label}")
+    except KeyboardInterrupt:
+        raise Interrupted(f"interrupted: {len(traced)} loci traced", partial=partial()) from None
+    return Chart((xname, float(x[1]), float(x[2])), (yname, float(y[1]), float(y[2])), tuple(traced),
+                 tuple(regions), tuple(seeds), region_map, True)
+
+
+__all__ = ["ALIASES", "Chart", "ChartLocus", "ChartSettings", "Region", "Seed", "kinds_of", "regions_of",
+           "seed_values", "stability_chart"]
