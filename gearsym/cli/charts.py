@@ -1,0 +1,296 @@
+"""``gearsym chart`` (stability chart in two parameters) and ``gearsym basins`` (basin map over two states).
+
+Every number and output path is declared through :mod:`gearsym.cli.validate`
+and checked before the model is loaded; the names that depend on the model
+(the chart's parameters, the grid's states, ``--y0``) are checked once it is
+compiled, still before anything is integrated. Tables are CSV with a JSON
+sidecar, written atomically; Ctrl-C saves what was done (the loci traced so
+far, the cells finished).
+"""
+
+from __future__ import annotations
+
+import sys
+
+from gearsym.cli import validate as v
+from gearsym.cli.chaos import _finish, _numbers, _positive
+from gearsym.engine.executor import MAX_WORKERS
+from gearsym.io import paths
+
+MAX_GRID_AXIS = 2000
+
+
+def _range3(raw) -> tuple[str, float, float]:
+    """``NAME A B``: a parameter name and two different finite numbers."""
+    if isinstance(raw, tuple):
+        return raw
+    name, a, b = raw
+    problems = []
+    if not name.isidentifier():
+        problems.append(f"NAME must be a parameter name, not {v._shown(name)}")
+    try:
+        pair = v.distinct_pair([a, b])
+    except v.Invalid as err:
+        problems += list(err.problems)
+        pair = None
+    if problems:
+        raise v.Invalid(*problems)
+    return name, pair[0], pair[1]
+
+
+def _grid_axis(raw) -> tuple[str, float, float, int]:
+    """``STATE A B N``: a state name, two different finite numbers and a cell count >= 2."""
+    name, *rest = raw
+    problems = []
+    if not name.isidentifier():
+        problems.append(f"STATE must be a state name, not {v._shown(name)}")
+    try:
+        a, b = v.distinct_pair(rest[:2])
+    except v.Invalid as err:
+        problems += list(err.problems)
+        a = b = None
+    try:
+        count = v.whole(2, MAX_GRID_AXIS)(rest[2])
+    except v.Invalid as err:
+        problems.append(f"N {err.problems[0]}")
+        count = None
+    if problems:
+        raise v.Invalid(*problems)
+    return name, a, b, count
+
+
+def _grids(raw) -> list[tuple[str, float, float, int]]:
+    if all(isinstance(item, tuple) for item in raw):
+        return raw
+    out, problems = [], []
+    for k, item in enumerate(raw, start=1):
+        try:
+            out.append(_grid_axis(item))
+        except v.Invalid as err:
+            problems += [f"(axis {k}) {p}" for p in err.problems]
+    if problems:
+        raise v.Invalid(*problems)
+    return out
+
+
+def _loci(raw) -> tuple[str, ...]:
+    from gearsym.analysis.chart import ALIASES
+
+    if isinstance(raw, tuple):
+        return raw
+    items = [x.strip() for x in str(raw).split(",")]
+    bad = [x for x in items if x not in ALIASES]
+    if bad:
+        raise v.Invalid(*[f"{v._shown(x)} is not a locus kind (fold, pd, ns)" for x in bad])
+    return tuple(dict.fromkeys(items))
+
+
+def _model_common(p) -> None:
+    v.option(p, "model", rule=v.model, metavar="MODEL_OR_FILE", help="a built-in model name or a model file path")
+    v.option(p, "--option", rule=v.options, action="append", default=[], metavar="KEY=VALUE",
+             help="override a convention option (repeatable)")
+    v.option(p, "--set", rule=v.assignments, action="append", default=[], metavar="NAME=VALUE",
+             help="set a parameter to a finite number (repeatable)")
+    v.option(p, "--steps", rule=v.whole(v.MIN_STEPS, v.MAX_STEPS), default="1024",
+             help="RK4 steps per forcing period (default 1024)")
+    v.option(p, "--y0", rule=_numbers, default=None, metavar="A,B,...",
+             help="start state, one number per state (default: rest, all zeros)")
+    v.option(p, "--transient", rule=v.whole(0, 10**8), default=None,
+             help="forcing periods integrated from each start before its motion is classified")
+    v.option(p, "--record", rule=v.whole(2, 10**6), default="32",
+             help="stroboscopic samples classified per start (default 32)")
+    v.option(p, "--lyapunov-periods", rule=v.whole(0, 10**8), default=None,
+             help="periods of tangent dynamics for a start with no period (0: none)")
+    v.option(p, "--workers", rule=v.whole(1, MAX_WORKERS), default="1",
+             help=f"local worker processes, 1 to {MAX_WORKERS} (default 1: this process)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+def _open(args, more=lambda system, model: []):
+    """The compiled system with ``--set``; ``--y0`` and the names ``more(system, model)`` checks, all at once."""
+    from gearsym.errors import UsageError
+    from gearsym.loading import open_model
+
+    system, model = open_model(args.model, options=args.option, backend="c")
+    system = v.configure(system, args.set)
+    problems = []
+    if args.y0 is not None and len(args.y0) != system.n_state:
+        problems.append(f"--y0 needs {system.n_state} numbers ({', '.join(system.state_names)}), not {len(args.y0)}")
+    problems += more(system, model)
+    if problems:
+        raise UsageError(problems)
+    return system, model
+
+
+def _lyapunov_cross(a) -> list[str]:
+    if a.lyapunov_periods is not None and 0 < a.lyapunov_periods < 20:
+        return [f"--lyapunov-periods {a.lyapunov_periods}: at least 20, or 0 for none"]
+    return []
+
+
+# --- chart -----------------------------------------------------------------------------------------
+
+def add_chart(sub) -> None:
+    p = sub.add_parser("chart", help="stability chart: fold, period-doubling and Neimark-Sacker loci in two "
+                                     "parameters, regions labelled by their motion")
+    _model_common(p)
+    v.option(p, "--x", rule=_range3, nargs=3, required=True, metavar=("PARAM", "A", "B"),
+             help="the horizontal parameter and its range")
+    v.option(p, "--y", rule=_range3, nargs=3, required=True, metavar=("PARAM", "C", "D"),
+             help="the vertical parameter and its range")
+    v.option(p, "--loci", rule=_loci, default="fold,pd,ns",
+             help="the locus kinds drawn: fold, pd (period doubling), ns (Neimark-Sacker); default all three")
+    v.option(p, "--seeds", rule=v.whole(1, 1000), default="3",
+             help="resonance curves in the first parameter, at this many values of the second, that seed the "
+                  "loci (default 3)")
+    v.option(p, "--subharmonics", rule=v.doubling_multiples, default="2",
+             help="period multiples of the seeding curves' doubled branches (default 2; '' for none)")
+    v.option(p, "--resolution", rule=v.whole(8, 4000), default="160",
+             help="raster cells along each axis that split the box into regions (default 160)")
+    v.option(p, "--out", rule=v.output_file(paths.CSV, sidecar=True), default=None,
+             help="CSV table, one row per locus point (the regions and seeds go to its JSON sidecar)")
+    v.option(p, "--plot", rule=v.output_file(paths.PLOT), default=None, help="figure file (.png, .svg or .pdf)")
+    v.cross(p, _lyapunov_cross, needs=("lyapunov_periods",))
+    v.cross(p, lambda a: [f"--x and --y vary the same parameter '{a.x[0]}'"] if a.x[0] == a.y[0] else [],
+            needs=("x", "y"))
+    v.cross(p, _chart_cross, needs=("steps", "subharmonics"))
+    p.set_defaults(run=run_chart)
+
+
+def _chart_cross(a) -> list[str]:
+    problems = []
+    if a.steps * max(a.subharmonics, default=1) > v.MAX_STEPS:
+        problems.append(f"--steps * the largest --subharmonics = {a.steps * max(a.subharmonics)} RK4 steps per "
+                        f"orbit, more than {v.MAX_STEPS}")
+    return problems
+
+
+def run_chart(args) -> int:
+    from gearsym.analysis.chart import ChartSettings, stability_chart
+    from gearsym.cli.results import DeferredSignals, model_meta
+    from gearsym.engine.executor import Executor
+    from gearsym.engine.settings import Settings
+    from gearsym.errors import Interrupted
+
+    cs = ChartSettings(seeds=args.seeds, subharmonics=args.subharmonics, resolution=args.resolution,
+                       record=args.record,
+                       **({} if args.transient is None else {"transient": args.transient}),
+                       **({} if args.lyapunov_periods is None else {"lyapunov_periods": args.lyapunov_periods}))
+    system, model = _open(args, lambda system, model: [
+        f"{flag} {v._shown(name)} is not a parameter of {model.name} (parameters: {', '.join(system.param_names)})"
+        for flag, (name, *_) in (("--x", args.x), ("--y", args.y)) if name not in system.param_names])
+    settings = Settings(steps=args.steps)
+    log = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+    interrupted = None
+    try:
+        chart = stability_chart(system, x=args.x, y=args.y, loci=args.loci, y0=args.y0, settings=settings,
+                                chart=cs, executor=Executor(workers=args.workers), log=log)
+    except Interrupted as err:
+        interrupted, chart = err, err.partial
+    with DeferredSignals() as deferred:
+        _summarise_chart(chart)
+        meta = model_meta(model, args.argv, args.option) | {
+            "kind": "stability chart", "params": system.params, "settings": settings.as_dict(),
+            "chart": cs.as_dict(), "loci_kinds": list(args.loci)} | chart.meta()
+        written = []
+        if args.out is not None:
+            from gearsym.io.tables import write_table
+
+            written += list(write_table(args.out, chart.columns(), chart.rows(), meta))
+        if args.plot is not None and (chart.loci or chart.regions):
+            from gearsym.plot.chart import plot_chart
+
+            written.append(plot_chart(chart, args.plot, title=model.title))
+    return _finish(interrupted, written, f"{len(chart.loci)} loci", deferred)
+
+
+def _summarise_chart(chart) -> None:
+    xname, yname = chart.x[0], chart.y[0]
+    for L in chart.loci:
+        marks = "; ".join(f"{p.label} at {xname} = {p.x:.6g}, {yname} = {p.y:.6g}" for p in L.codim2)
+        print(f"locus {L.id}: {L.name}, {len(L.points)} points; ends: {L.ends[0]}; {L.ends[1]}"
+              + (f"; {marks}" if marks else ""))
+    if not chart.loci:
+        print("no locus in the box (no seeding resonance curve met a bifurcation of the kinds asked for)")
+    for r in chart.regions:
+        print(f"region {r.id} ({r.cells} cells) at {xname} = {r.x:.6g}, {yname} = {r.y:.6g}: {r.label}")
+
+
+# --- basins ----------------------------------------------------------------------------------------
+
+def add_basins(sub) -> None:
+    p = sub.add_parser("basins", help="basin map: the attractor reached from each start of a grid of two states")
+    _model_common(p)
+    v.option(p, "--grid", rule=_grids, nargs=4, action="append", required=True, metavar=("STATE", "A", "B", "N"),
+             help="a grid axis: N starts of STATE from A to B (give it twice: horizontal, then vertical)")
+    v.option(p, "--match-tol", rule=_positive, default="1e-5",
+             help="two periodic attractors are one when their cycles agree within this, relative (default 1e-5)")
+    v.option(p, "--out", rule=v.output_file(paths.CSV, sidecar=True), default=None,
+             help="CSV table, one row per cell (the attractors go to its JSON sidecar)")
+    v.option(p, "--plot", rule=v.output_file(paths.PLOT), default=None, help="figure file (.png, .svg or .pdf)")
+    v.cross(p, _lyapunov_cross, needs=("lyapunov_periods",))
+    v.cross(p, _basins_cross, needs=("grid",))
+    v.cross(p, lambda a: [] if a.match_tol < 1 else [f"--match-tol must be below 1, not {a.match_tol:g}"],
+            needs=("match_tol",))
+    p.set_defaults(run=run_basins)
+
+
+def _basins_cross(a) -> list[str]:
+    problems = []
+    if len(a.grid) != 2:
+        problems.append(f"--grid must be given twice (horizontal, then vertical axis), not {len(a.grid)} time(s)")
+    elif a.grid[0][0] == a.grid[1][0]:
+        problems.append(f"the two --grid axes are the same state '{a.grid[0][0]}'")
+    return problems
+
+
+def run_basins(args) -> int:
+    from gearsym.analysis.basins import BasinSettings, basins
+    from gearsym.cli.results import DeferredSignals, model_meta
+    from gearsym.engine.executor import Executor
+    from gearsym.engine.settings import Settings
+    from gearsym.errors import Interrupted
+
+    bs = BasinSettings(record=args.record, match_tol=args.match_tol, progress=not args.quiet,
+                       **({} if args.transient is None else {"transient": args.transient}),
+                       **({} if args.lyapunov_periods is None else {"lyapunov_periods": args.lyapunov_periods}))
+    system, model = _open(args, lambda system, model: [
+        f"--grid {v._shown(name)} is not a state of {model.name} (states: {', '.join(system.state_names)})"
+        for name, *_ in args.grid if name not in system.state_names])
+    settings = Settings(steps=args.steps)
+    interrupted = None
+    try:
+        result = basins(system, grid=tuple(args.grid), y0=args.y0, settings=settings, bs=bs,
+                        executor=Executor(workers=args.workers))
+    except Interrupted as err:
+        interrupted, result = err, err.partial
+    with DeferredSignals() as deferred:
+        done = int((result.index >= 0).sum())
+        for a in result.attractors:
+            where = "" if a.shooting_state is None else " shooting state " + ", ".join(
+                f"{n} = {x:.8g}" for n, x in zip(system.state_names, a.shooting_state))
+            print(f"{a.name}: {a.cells} of {result.index.size} cells;{where}")
+        meta = model_meta(model, args.argv, args.option) | {
+            "kind": "basin map", "params": system.params, "settings": settings.as_dict(),
+            "basin_settings": {k: getattr(bs, k) for k in ("transient", "record", "lyapunov_periods", "settle",
+                                                           "bound", "match_tol")}} | result.meta()
+        written = []
+        if done and args.out is not None:
+            from gearsym.io.tables import write_table
+
+            written += list(write_table(args.out, result.columns(), result.rows(), meta))
+        if done and args.plot is not None:
+            from gearsym.plot.basins import plot_basins
+
+            params = ", ".join(f"{k} = {system.params[k]:g}" for k in ("omega",) if k in system.params)
+            written.append(plot_basins(result, args.plot, title=f"{model.title}: {params}" if params else model.title))
+    return _finish(interrupted, written, f"{done} of {result.index.size} cells", deferred)
+
+
+def add_charts(sub) -> None:
+    """Register ``chart`` and ``basins`` (one entry of :data:`gearsym.cli.commands.REGISTRY`)."""
+    add_chart(sub)
+    add_basins(sub)
+
+
+__all__ = ["add_charts"]
