@@ -83,7 +83,7 @@ class BasinSettings:
             "transient": ("whole", 0, 10**8), "record": ("whole", 2, 10**6), "lyapunov_periods": ("whole", 0, 10**8),
             "settle": ("whole", 0, 10**8), "bound": ("positive",), "match_tol": ("positive", 1.0),
             "progress": ("flag",)})
-        if not problems and self.lyapunov_periods and self.lyapunov_periods < 20:
+        if isinstance(self.lyapunov_periods, int) and 0 < self.lyapunov_periods < 20:
             problems.append(f"lyapunov_periods = {self.lyapunov_periods}: at least 20, or 0 for none")
         if problems:
             raise SettingsError(problems)
