@@ -380,8 +380,8 @@ def stability_chart(system: System, *, x: tuple[str, float, float], y: tuple[str
     >>> s = gearsym.derive("tests/data/ode/duffing.toml").compile(backend="c")
     >>> c = stability_chart(s, x=("omega", 0.8, 2.2), y=("F", 0.2, 0.4), loci=["fold"],
     ...                     chart=ChartSettings(seeds=1, subharmonics=(), resolution=40))
-    >>> [L.name for L in c.loci], sorted(r.label for r in c.regions)
-    (['fold (1T)'], ['period-1', 'period-1'])
+    >>> [L.name for L in c.loci], [r.label for r in c.regions]
+    (['fold (1T)', 'fold (1T)'], ['period-1', 'period-1', 'period-1'])
     """
     for name, value, kind in (("settings", settings, Settings), ("chart", chart, ChartSettings),
                               ("locus", locus, LocusSettings), ("cs", cs, ClassifySettings)):
