@@ -82,6 +82,13 @@ _EXPORTS: dict[str, str] = {
     "LocusSettings": "gearsym.analysis.loci",
     "continue_locus": "gearsym.analysis.loci",
     "locus_point": "gearsym.analysis.loci",
+    # stability charts and basins (no sympy)
+    "stability_chart": "gearsym.analysis.chart",
+    "Chart": "gearsym.analysis.chart",
+    "ChartSettings": "gearsym.analysis.chart",
+    "basins": "gearsym.analysis.basins",
+    "BasinMap": "gearsym.analysis.basins",
+    "BasinSettings": "gearsym.analysis.basins",
     # errors
     "GearsymError": "gearsym.errors",
     "ModelFileError": "gearsym.errors",
