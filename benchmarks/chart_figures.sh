@@ -12,5 +12,5 @@ $GS chart micro_segment --x omega 0.2 2.0 --y zeta 0.04 0.14 --quiet \
   --out $TAB/micro_segment_chart.csv --plot $OUT/micro_segment_chart.png
 $GS chart both_shafts --x omega 0.5 2.0 --y ks2 0.05 0.5 --quiet \
   --out $TAB/both_shafts_chart.csv --plot $OUT/both_shafts_chart.png
-$GS basins neither_shaft --set omega=0.79 --grid x_m -10 6 80 --grid x_m_d -6 6 80 --quiet \
+$GS basins neither_shaft --set omega=0.79 --grid x_m -10 6 60 --grid x_m_d -6 6 60 --quiet \
   --out $TAB/neither_shaft_basins_0.79.csv --plot $OUT/neither_shaft_basins_0.79.png
