@@ -31,7 +31,7 @@ from gearsym.compile.system import System
 from gearsym.engine.integrate import flow
 from gearsym.engine.settings import Settings, check_fields
 from gearsym.engine.simulate import periodic_flow, steps_over
-from gearsym.errors import SettingsError, UnforcedModelError
+from gearsym.errors import Interrupted, SettingsError, UnforcedModelError
 
 
 @dataclass(frozen=True)
@@ -310,37 +310,43 @@ def poincare(system: System, y0=None, *, section: Section = PhaseSection(), sett
     pts, times, logs = [], [], []
     Q = initial_vectors(system.n_state, 1)
     surface = system.switching_names.index(section.surface) if isinstance(section, SurfaceSection) else -1
+    interrupted = False
     with progress_bar(ps.points, enabled=ps.progress, desc="poincare") as bar:
-        for i in range(limit):
-            if len(pts) >= ps.points:
-                break
-            t1 = start + (i + 1) * dt
-            before = len(pts)
-            if isinstance(section, PhaseSection):
-                y1, M, _ = periodic_flow(system, y, t, t1, steps=spi, settings=settings, variational=ps.lyapunov)
-                pts.append(y1.copy())
-                times.append(t1)
-            elif isinstance(section, SurfaceSection):
-                y1, M, log = periodic_flow(system, y, t, t1, steps=spi, settings=settings, variational=ps.lyapunov,
-                                           log_events=True)
-                for row in log:
-                    if int(row[1]) == surface and (not section.direction or int(row[2]) == section.direction):
-                        pts.append(row[3:].copy())
-                        times.append(float(row[0]))
-            else:
-                shift = 0.0 if T is None else math.floor((t + 1e-12 * max(1.0, t)) / T) * T
-                out = flow(system, y, t - shift, t1 - shift, steps=spi, settings=settings, variational=ps.lyapunov,
-                           record=True)
-                for tc, yc in _plane_points(system, section, t - shift, t1 - shift, out.samples, settings):
-                    pts.append(np.array(yc))
-                    times.append(tc + shift)
-                y1, M = out.y, out.monodromy
-            if ps.lyapunov:
-                Q, lg = qr_step(Q, M)
-                logs.append(lg)
-            y, t = y1, t1
-            bar.update(len(pts) - before)
-    P = np.array(pts[: ps.points]).reshape(-1, system.n_state)
+        try:
+            for i in range(limit):
+                if len(pts) >= ps.points:
+                    break
+                t1 = start + (i + 1) * dt
+                before = len(pts)
+                if isinstance(section, PhaseSection):
+                    y1, M, _ = periodic_flow(system, y, t, t1, steps=spi, settings=settings,
+                                             variational=ps.lyapunov)
+                    pts.append(y1.copy())
+                    times.append(t1)
+                elif isinstance(section, SurfaceSection):
+                    y1, M, log = periodic_flow(system, y, t, t1, steps=spi, settings=settings,
+                                               variational=ps.lyapunov, log_events=True)
+                    for row in log:
+                        if int(row[1]) == surface and (not section.direction or int(row[2]) == section.direction):
+                            pts.append(row[3:].copy())
+                            times.append(float(row[0]))
+                else:
+                    shift = 0.0 if T is None else math.floor((t + 1e-12 * max(1.0, t)) / T) * T
+                    out = flow(system, y, t - shift, t1 - shift, steps=spi, settings=settings,
+                               variational=ps.lyapunov, record=True)
+                    for tc, yc in _plane_points(system, section, t - shift, t1 - shift, out.samples, settings):
+                        pts.append(np.array(yc))
+                        times.append(tc + shift)
+                    y1, M = out.y, out.monodromy
+                if ps.lyapunov:
+                    Q, lg = qr_step(Q, M)
+                    logs.append(lg)
+                y, t = y1, t1
+                bar.update(len(pts) - before)
+        except KeyboardInterrupt:   # keep the points found so far (raised below, as Interrupted)
+            interrupted = True
+    kept = min(len(pts), len(times), ps.points)   # an interrupt may fall between the two appends
+    P = np.array(pts[:kept]).reshape(-1, system.n_state)
     complete = len(P) >= ps.points
     lyap = None
     if ps.lyapunov and logs:
@@ -358,8 +364,11 @@ def poincare(system: System, y0=None, *, section: Section = PhaseSection(), sett
     if isinstance(section, PhaseSection):
         motion = classify(P, lambda1=None if lyap is None else lyap.lambda1,
                           error=None if lyap is None else lyap.lambda1_error, cs=cs)
-    return PoincareResult(P, np.array(times[: ps.points]), section, lyap, motion, complete, system.state_names,
-                          dict(system.params), T)
+    result = PoincareResult(P, np.array(times[:kept]), section, lyap, motion, complete, system.state_names,
+                            dict(system.params), T)
+    if interrupted:
+        raise Interrupted(f"interrupted: {len(P)} of {ps.points} section points found", partial=result)
+    return result
 
 
 __all__ = ["PhaseSection", "PlaneSection", "PoincareResult", "PoincareSettings", "Section", "SurfaceSection",

@@ -279,6 +279,7 @@ def add_poincare(sub) -> None:
 def run_poincare(args) -> int:
     from gearsym.analysis.poincare import PoincareSettings, parse_section, poincare
     from gearsym.cli.results import DeferredSignals, model_meta
+    from gearsym.errors import Interrupted
     from gearsym.io.tables import dumps, write_table
     from gearsym.plot.poincare import exponent_text
 
@@ -287,14 +288,22 @@ def run_poincare(args) -> int:
     ps = PoincareSettings(points=args.points, transient=args.transient, lyapunov=not args.no_lyapunov,
                           interval=args.interval, max_duration=args.max_duration, progress=not args.quiet)
     settings = _settings(args)
-    result = poincare(system, args.y0, section=section, settings=settings, ps=ps)
+    interrupted = None
+    try:
+        result = poincare(system, args.y0, section=section, settings=settings, ps=ps)
+    except Interrupted as err:
+        interrupted, result = err, err.partial
     with DeferredSignals() as deferred:
         summary = result.as_dict() | {"model": model.name, "hash": model.model_hash}
+        if interrupted is not None:
+            summary["interrupted"] = True
         if args.json:
             print(dumps(summary))
         else:
+            short = (" (interrupted)" if interrupted is not None
+                     else f" (fewer than {args.points} within --max-duration)")
             print(f"{model.name}: {len(result.points)} points on the section {section}"
-                  + ("" if result.complete else f" (fewer than {args.points} within --max-duration)"))
+                  + ("" if result.complete else short))
             if result.motion is not None:
                 print(f"motion: {result.motion.label} ({result.motion.reason})")
             if result.lyapunov is not None:
@@ -302,6 +311,8 @@ def run_poincare(args) -> int:
         written = []
         meta = model_meta(model, args.argv, args.option) | {"kind": "poincare map", "params": system.params,
                                                             "settings": settings.as_dict()} | result.as_dict()
+        if interrupted is not None:
+            meta["interrupted"] = True
         if args.out is not None:
             rows = [[k, float(t), *[float(x) for x in y]] for k, (t, y) in enumerate(zip(result.times, result.points))]
             written += list(write_table(args.out, ["point", "t", *system.state_names], rows, meta))
@@ -310,8 +321,8 @@ def run_poincare(args) -> int:
 
             written.append(plot_poincare(result, args.plot, coordinate=coordinate, title=model.title,
                                          subtitle=_params_text(system)))
-    code = _finish(None, written, "", deferred)
-    if not result.complete:
+    code = _finish(interrupted, written, f"{len(result.points)} section points", deferred)
+    if interrupted is None and not result.complete:
         print(f"gearsym: error: only {len(result.points)} of {args.points} section points within "
               f"--max-duration {args.max_duration:g}", file=sys.stderr)
         return 3
