@@ -297,17 +297,51 @@ def simulate(system: System, y0, t_span, *, t_eval=None, settings: Settings = Se
     log = _Log(system.n_state)
     if te is None:
         return _run_grid(system, y, np.linspace(t0, t1, steps_over(t1 - t0, h) + 1), log, settings)
-    if _uniform(te, te[0]):
+    if _uniform(te, te[0]) and steps_over(te[1] - te[0], h) <= CHUNK_STEPS and _aligned(system, te):
         if te[0] > t0:   # to the first output time, then the equal grid
             try:
-                out = logged_flow(system, y, t0, float(te[0]), steps=steps_over(te[0] - t0, h), settings=settings)
+                y = _advance(system, y, t0, float(te[0]), h, settings, log)
             except IntegrationError as err:
                 return Simulation(te[:0].copy(), np.empty((system.n_state, 0)), log.events(system.switching_names),
                                   err.status or "failed", str(err), system.state_names, h)
-            y = out.y
-            log.add(out.event_log)
         return _run_grid(system, y, te, log, settings, sub=steps_over(te[1] - te[0], h))
     return _run_points(system, y, t0, te, log, settings, h)
+
+
+def _aligned(system: System, grid: np.ndarray) -> bool:
+    """Every multiple of the forcing period inside the equal ``grid`` is one of its points (always, if autonomous).
+
+    Then the grid's calls can end at period boundaries (:func:`_call_end`); otherwise a boundary would fall
+    inside a call, and the outputs are reached one interval at a time instead.
+    """
+    T = system.forcing_period
+    if T is None:
+        return True
+    d = float(grid[1] - grid[0])
+    m, r = T / d, float(grid[0]) / d
+    return m >= 1 - 1e-9 and abs(m - round(m)) <= 1e-9 * m and abs(r - round(r)) <= 1e-9 * max(1.0, abs(r))
+
+
+def _advance(system: System, y, t: float, t1: float, h: float, settings: Settings, log: "_Log") -> np.ndarray:
+    """The state at ``t1`` from ``y`` at ``t``, steps of at most ``h``, every crossing into ``log``.
+
+    One call per forcing period (from phase 0 to phase 0, shifted into ``[0, T]``, as
+    :func:`periodic_flow`), and at most :data:`CHUNK_STEPS` steps per call, so a long interval
+    neither exceeds the integrator's step count nor hides Ctrl-C.
+    """
+    for a, b, shift in period_segments(system, t, t1):
+        n = steps_over(b - a, h)
+        pieces = -(-n // CHUNK_STEPS)
+        for j in range(pieces):
+            ta = a + (b - a) * j / pieces
+            tb = b if j == pieces - 1 else a + (b - a) * (j + 1) / pieces
+            out = logged_flow(system, y, ta - shift, tb - shift, steps=-(-n // pieces), settings=settings)
+            if out.event_log is not None and len(out.event_log):
+                crossings = out.event_log.copy()
+                crossings[:, 0] += shift
+                log.add(crossings)
+            y = out.y
+    return y
 
 
 def _run_grid(system, y, grid, log, settings, *, sub: int = 1) -> Simulation:
@@ -359,9 +393,7 @@ def _run_points(system, y, t0, te, log, settings, h) -> Simulation:
     try:
         for k, tk in enumerate(te):
             if tk > t:
-                out = logged_flow(system, state, t, float(tk), steps=steps_over(tk - t, h), settings=settings)
-                state, t = out.y, float(tk)
-                log.add(out.event_log)
+                state, t = _advance(system, state, t, float(tk), h, settings, log), float(tk)
             ys[k] = state
             done = k + 1
     except IntegrationError as err:

@@ -8,7 +8,9 @@ import pytest
 
 from gearsym.analysis import poincare as poincare_module
 from gearsym.cli.main import main
-from tests.scenarios import ODE
+from gearsym.engine.integrate import flow
+from gearsym.engine.simulate import simulate
+from tests.scenarios import ODE, gear
 
 GATE = str(ODE / "gate_oscillator.toml")
 LORENZ = str(ODE / "lorenz.toml")
@@ -46,3 +48,18 @@ def test_an_interrupted_poincare_map_saves_its_points_and_says_they_are_partial(
     assert [r["point"] for r in rows] == ["0", "1", "2", "3", "4"]
     meta = json.loads(side.read_text())
     assert meta["complete"] is False and meta["interrupted"] is True and meta["rows"] == 5
+
+
+@pytest.mark.parametrize("t_eval", [[0.0, 8.0], [0.0, 3.0, 8.0]], ids=["two points", "uneven"])
+def test_simulate_never_steps_over_an_excitation_jump_at_phase_0(t_eval):
+    """Whatever t_eval is, a long simulate equals one forcing period per call (docs/chaos.md)."""
+    s = gear("micro_segment", (("profile_harmonics", 1),)).with_params(omega=0.7)
+    T = s.forcing_period
+    y = flow(s, [0.0, 0.0], 0.0, T, steps=1024).y
+    sol = simulate(s, y, (0.0, 8 * T), t_eval=np.array(t_eval) * T)
+    assert sol.status == "ok"
+    step = y
+    for k in range(8):
+        step = flow(s, step, 0.0, T, steps=1024).y
+    np.testing.assert_allclose(sol.y[:, -1], step, atol=1e-10)
+
