@@ -354,8 +354,14 @@ def _run_grid(system, y, grid, log, settings, *, sub: int = 1) -> Simulation:
     try:
         while done < len(grid) - 1:
             k = _call_end(system, grid, done, per_call)
-            out = logged_flow(system, ys[done], float(grid[done]), float(grid[k]), steps=(k - done) * sub,
-                              settings=settings, record=True)
+            try:
+                out = logged_flow(system, ys[done], float(grid[done]), float(grid[k]), steps=(k - done) * sub,
+                                  settings=settings, record=True)
+            except IntegrationError:
+                if k - done == 1:
+                    raise
+                per_call = 1   # the call failed somewhere inside: redo it interval by interval, to the last reached
+                continue
             ys[done + 1: k + 1] = out.samples[sub::sub]
             ys[k] = out.y
             log.add(out.event_log)

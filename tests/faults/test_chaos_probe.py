@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from gearsym.analysis import poincare as poincare_module
+from gearsym import derive
 from gearsym.cli.main import main
 from gearsym.engine.integrate import flow
 from gearsym.engine.simulate import simulate
@@ -63,3 +64,29 @@ def test_simulate_never_steps_over_an_excitation_jump_at_phase_0(t_eval):
         step = flow(s, step, 0.0, T, steps=1024).y
     np.testing.assert_allclose(sol.y[:, -1], step, atol=1e-10)
 
+
+
+BLOW_UP = """kind = "ode"
+name = "blow_up"
+states = ["x"]
+period = "2*pi/omega"
+
+[parameters]
+omega = 1.0
+
+[equations]
+x = "x**2 + 1"
+"""
+
+
+def test_a_diverged_simulation_keeps_the_record_up_to_the_last_output_time_reached(tmp_path):
+    """x' = x^2 + 1 from 0 is tan(t): it leaves the numbers near pi/2, and the record must reach that far."""
+    path = tmp_path / "blow_up.toml"
+    path.write_text(BLOW_UP)
+    s = derive(str(path)).compile(backend="c")
+    sol = simulate(s, [0.0], (0.0, 10.0))
+    assert sol.status == "diverged"
+    assert abs(sol.t[-1] - np.pi / 2) < 0.05   # RK4 steps a little past the pole before the numbers run out
+    early = sol.t < 1.3
+    assert early.sum() > 200
+    np.testing.assert_allclose(sol.y[0, early], np.tan(sol.t[early]), rtol=1e-6)
