@@ -40,6 +40,15 @@ def _fraction(raw) -> float:
     return value
 
 
+def _lyapunov_periods(raw) -> int:
+    """0 (none), or a whole number of periods in [20, 1e8]: one per block of the error estimate at least."""
+    value = v.whole(0, 10**8)(raw)
+    if 0 < value < 20:
+        raise v.Invalid(f"must be 0 (none) or a whole number of periods in [20, 100000000] "
+                        f"(one per block of the error estimate), not {v._shown(raw)}")
+    return value
+
+
 def _numbers(raw) -> tuple[float, ...]:
     """``a,b,c``: comma-separated finite numbers (``--y0``)."""
     if isinstance(raw, tuple):
@@ -142,8 +151,8 @@ def add_bifurcation(sub) -> None:
              help="forcing periods discarded at each point (default 1000)")
     v.option(p, "--record", rule=v.whole(2, 10**6), default="32",
              help="stroboscopic samples kept per point (default 32)")
-    v.option(p, "--lyapunov-periods", rule=v.whole(0, 10**8), default="1000",
-             help="periods of tangent dynamics for a point with no period (default 1000; 0: none)")
+    v.option(p, "--lyapunov-periods", rule=_lyapunov_periods, default="1000",
+             help="periods of tangent dynamics for a point with no period (default 1000; 0: none; else >= 20)")
     v.option(p, "--settle", rule=v.whole(0, 10**8), default="10000",
              help="periods, at most, that a point with no period and no chaos is integrated further (default 10000)")
     v.option(p, "--max-period", rule=v.whole(1, 10**4), default="16", help="largest period n looked for (default 16)")

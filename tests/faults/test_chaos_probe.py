@@ -90,3 +90,13 @@ def test_a_diverged_simulation_keeps_the_record_up_to_the_last_output_time_reach
     early = sol.t < 1.3
     assert early.sum() > 200
     np.testing.assert_allclose(sol.y[0, early], np.tan(sol.t[early]), rtol=1e-6)
+
+
+def test_too_few_lyapunov_periods_are_refused_by_their_flag_before_the_model_is_loaded(tmp_path, capsys):
+    code = main(["bifurcation", str(tmp_path / "missing.toml"), "--range", "0.5", "1", "--step", "0.25",
+                 "--lyapunov-periods", "5"])
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and lines[0] == "gearsym: error: 2 problems:" and len(lines) == 3
+    assert any("is neither a built-in" in line for line in lines)
+    assert "  - --lyapunov-periods must be 0 (none) or a whole number of periods in [20, 100000000]" \
+        " (one per block of the error estimate), not '5'" in lines
