@@ -40,6 +40,15 @@ def _fraction(raw) -> float:
     return value
 
 
+def _lyapunov_periods(raw) -> int:
+    """0 (none), or a whole number of periods in [20, 1e8]: one per block of the error estimate at least."""
+    value = v.whole(0, 10**8)(raw)
+    if 0 < value < 20:
+        raise v.Invalid(f"must be 0 (none) or a whole number of periods in [20, 100000000] "
+                        f"(one per block of the error estimate), not {v._shown(raw)}")
+    return value
+
+
 def _numbers(raw) -> tuple[float, ...]:
     """``a,b,c``: comma-separated finite numbers (``--y0``)."""
     if isinstance(raw, tuple):
@@ -142,8 +151,8 @@ def add_bifurcation(sub) -> None:
              help="forcing periods discarded at each point (default 1000)")
     v.option(p, "--record", rule=v.whole(2, 10**6), default="32",
              help="stroboscopic samples kept per point (default 32)")
-    v.option(p, "--lyapunov-periods", rule=v.whole(0, 10**8), default="1000",
-             help="periods of tangent dynamics for a point with no period (default 1000; 0: none)")
+    v.option(p, "--lyapunov-periods", rule=_lyapunov_periods, default="1000",
+             help="periods of tangent dynamics for a point with no period (default 1000; 0: none; else >= 20)")
     v.option(p, "--settle", rule=v.whole(0, 10**8), default="10000",
              help="periods, at most, that a point with no period and no chaos is integrated further (default 10000)")
     v.option(p, "--max-period", rule=v.whole(1, 10**4), default="16", help="largest period n looked for (default 16)")
@@ -279,6 +288,7 @@ def add_poincare(sub) -> None:
 def run_poincare(args) -> int:
     from gearsym.analysis.poincare import PoincareSettings, parse_section, poincare
     from gearsym.cli.results import DeferredSignals, model_meta
+    from gearsym.errors import Interrupted
     from gearsym.io.tables import dumps, write_table
     from gearsym.plot.poincare import exponent_text
 
@@ -287,14 +297,22 @@ def run_poincare(args) -> int:
     ps = PoincareSettings(points=args.points, transient=args.transient, lyapunov=not args.no_lyapunov,
                           interval=args.interval, max_duration=args.max_duration, progress=not args.quiet)
     settings = _settings(args)
-    result = poincare(system, args.y0, section=section, settings=settings, ps=ps)
+    interrupted = None
+    try:
+        result = poincare(system, args.y0, section=section, settings=settings, ps=ps)
+    except Interrupted as err:
+        interrupted, result = err, err.partial
     with DeferredSignals() as deferred:
         summary = result.as_dict() | {"model": model.name, "hash": model.model_hash}
+        if interrupted is not None:
+            summary["interrupted"] = True
         if args.json:
             print(dumps(summary))
         else:
+            short = (" (interrupted)" if interrupted is not None
+                     else f" (fewer than {args.points} within --max-duration)")
             print(f"{model.name}: {len(result.points)} points on the section {section}"
-                  + ("" if result.complete else f" (fewer than {args.points} within --max-duration)"))
+                  + ("" if result.complete else short))
             if result.motion is not None:
                 print(f"motion: {result.motion.label} ({result.motion.reason})")
             if result.lyapunov is not None:
@@ -302,6 +320,8 @@ def run_poincare(args) -> int:
         written = []
         meta = model_meta(model, args.argv, args.option) | {"kind": "poincare map", "params": system.params,
                                                             "settings": settings.as_dict()} | result.as_dict()
+        if interrupted is not None:
+            meta["interrupted"] = True
         if args.out is not None:
             rows = [[k, float(t), *[float(x) for x in y]] for k, (t, y) in enumerate(zip(result.times, result.points))]
             written += list(write_table(args.out, ["point", "t", *system.state_names], rows, meta))
@@ -310,8 +330,8 @@ def run_poincare(args) -> int:
 
             written.append(plot_poincare(result, args.plot, coordinate=coordinate, title=model.title,
                                          subtitle=_params_text(system)))
-    code = _finish(None, written, "", deferred)
-    if not result.complete:
+    code = _finish(interrupted, written, f"{len(result.points)} section points", deferred)
+    if interrupted is None and not result.complete:
         print(f"gearsym: error: only {len(result.points)} of {args.points} section points within "
               f"--max-duration {args.max_duration:g}", file=sys.stderr)
         return 3
