@@ -77,6 +77,10 @@ class ChartSettings:
         Neimark-Sacker seed a complex pair within 10 times this of the unit circle... or 0.05, the larger.
     transient, record, lyapunov_periods : int
         The region starts' work (see :class:`~gearsym.analysis.basins.BasinSettings`).
+    settle : int
+        Forcing periods (at most) that a region's start with neither a period nor
+        chaos is integrated further (default 10000, as for a bifurcation diagram:
+        trains with soft shafts have slow shaft modes that 500 periods do not settle).
     """
 
     seeds: int = 3
@@ -88,13 +92,15 @@ class ChartSettings:
     transient: int = 500
     record: int = 32
     lyapunov_periods: int = 500
+    settle: int = 10000
 
     def __post_init__(self) -> None:
         problems: list[str] = []
         check_fields(problems, {f.name: getattr(self, f.name) for f in fields(self)}, {
             "seeds": ("whole", 1, 1000), "resolution": ("whole", 8, 4000), "min_region": ("positive", 1.0),
             "same_tol": ("positive", 1.0), "multiplier_tol": ("positive", 1.0), "transient": ("whole", 0, 10**8),
-            "record": ("whole", 2, 10**6), "lyapunov_periods": ("whole", 0, 10**8)})
+            "record": ("whole", 2, 10**6), "lyapunov_periods": ("whole", 0, 10**8),
+            "settle": ("whole", 0, 10**8)})
         try:
             ContinuationSettings(subharmonics=self.subharmonics)
         except SettingsError as err:
@@ -103,7 +109,8 @@ class ChartSettings:
             raise SettingsError(problems)
 
     def basin(self) -> BasinSettings:
-        return BasinSettings(transient=self.transient, record=self.record, lyapunov_periods=self.lyapunov_periods)
+        return BasinSettings(transient=self.transient, record=self.record, lyapunov_periods=self.lyapunov_periods,
+                             settle=self.settle)
 
     def as_dict(self) -> dict:
         return {f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v) for f in fields(self)}

@@ -101,6 +101,9 @@ def _model_common(p) -> None:
              help="stroboscopic samples classified per start (default 32)")
     v.option(p, "--lyapunov-periods", rule=v.whole(0, 10**8), default=None,
              help="periods of tangent dynamics for a start with no period (0: none)")
+    v.option(p, "--settle", rule=v.whole(0, 10**8), default=None,
+             help="forcing periods (at most) that a start with neither a period nor chaos after the transient "
+                  "is integrated further, doubling, until a period shows (0: none; slow shaft modes need it)")
     v.option(p, "--workers", rule=v.whole(1, MAX_WORKERS), default="1",
              help=f"local worker processes, 1 to {MAX_WORKERS} (default 1: this process)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
@@ -175,6 +178,7 @@ def run_chart(args) -> int:
     cs = ChartSettings(seeds=args.seeds, subharmonics=args.subharmonics, resolution=args.resolution,
                        record=args.record,
                        **({} if args.transient is None else {"transient": args.transient}),
+                       **({} if args.settle is None else {"settle": args.settle}),
                        **({} if args.lyapunov_periods is None else {"lyapunov_periods": args.lyapunov_periods}))
     system, model = _open(args, lambda system, model: [
         f"{flag} {v._shown(name)} is not a parameter of {model.name} (parameters: {', '.join(system.param_names)})"
@@ -253,6 +257,7 @@ def run_basins(args) -> int:
 
     bs = BasinSettings(record=args.record, match_tol=args.match_tol, progress=not args.quiet,
                        **({} if args.transient is None else {"transient": args.transient}),
+                       **({} if args.settle is None else {"settle": args.settle}),
                        **({} if args.lyapunov_periods is None else {"lyapunov_periods": args.lyapunov_periods}))
     system, model = _open(args, lambda system, model: [
         f"--grid {v._shown(name)} is not a state of {model.name} (states: {', '.join(system.state_names)})"
