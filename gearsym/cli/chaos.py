@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 from gearsym.cli import validate as v
 from gearsym.io import paths
+from gearsym.io.atomic import write_each
 
 
 # --- rules local to these commands -----------------------------------------------------------------
@@ -223,15 +224,18 @@ def run_bifurcation(args) -> int:
 def _save_sweep(table, args, meta, coordinate, title) -> list:
     from gearsym.io.tables import write_table
 
-    written = []
-    if args.out is not None:
-        written += list(write_table(args.out, table.columns(), table.rows(), meta))
-    if args.plot is not None:
+    def figure() -> list:
         from gearsym.plot.bifurcation import plot_bifurcation
 
-        written.append(plot_bifurcation(table, args.plot, coordinate=coordinate, title=title,
-                                        ylim=None if args.ylim is None else tuple(sorted(args.ylim))))
-    return written
+        return [plot_bifurcation(table, args.plot, coordinate=coordinate, title=title,
+                                 ylim=None if args.ylim is None else tuple(sorted(args.ylim)))]
+
+    writers = []
+    if args.out is not None:
+        writers.append(lambda: write_table(args.out, table.columns(), table.rows(), meta))
+    if args.plot is not None:
+        writers.append(figure)
+    return write_each(writers)
 
 
 def _summarise_sweep(table) -> None:
@@ -322,14 +326,16 @@ def run_poincare(args) -> int:
                                                             "settings": settings.as_dict()} | result.as_dict()
         if interrupted is not None:
             meta["interrupted"] = True
+        writers = []
         if args.out is not None:
             rows = [[k, float(t), *[float(x) for x in y]] for k, (t, y) in enumerate(zip(result.times, result.points))]
-            written += list(write_table(args.out, ["point", "t", *system.state_names], rows, meta))
+            writers.append(lambda: write_table(args.out, ["point", "t", *system.state_names], rows, meta))
         if args.plot is not None:
             from gearsym.plot.poincare import plot_poincare
 
-            written.append(plot_poincare(result, args.plot, coordinate=coordinate, title=model.title,
-                                         subtitle=_params_text(system)))
+            writers.append(lambda: [plot_poincare(result, args.plot, coordinate=coordinate, title=model.title,
+                                                  subtitle=_params_text(system))])
+        written = write_each(writers)
     code = _finish(interrupted, written, f"{len(result.points)} section points", deferred)
     if interrupted is None and not result.complete:
         print(f"gearsym: error: only {len(result.points)} of {args.points} section points within "
@@ -434,21 +440,22 @@ def run_timeseries(args) -> int:
             "kind": "time series", "params": system.params, "settings": settings.as_dict(),
             "transient": args.transient, "duration": args.duration, "samples_per_period": args.samples_per_period,
             "period": series.period}
-        written = []
+        writers = []
         if args.out is not None:
-            rows = [[float(t), *[float(x) for x in y]] for t, y in zip(series.t, series.y.T)]
-            written += list(write_table(args.out, ["t", *system.state_names], rows, meta))
+            history = [[float(t), *[float(x) for x in y]] for t, y in zip(series.t, series.y.T)]
+            writers.append(lambda: write_table(args.out, ["t", *system.state_names], history, meta))
         if args.spectrum_out is not None:
-            rows = [[float(f), *[float(a) for a in amp]] for f, amp in zip(spec.frequency, spec.amplitude.T)]
-            written += list(write_table(args.spectrum_out, ["frequency", *system.state_names], rows,
-                                        meta | {"kind": "amplitude spectrum", "frequency_unit": spec.unit,
-                                                "mean_removed": True, "window": "rectangular"}))
+            lines = [[float(f), *[float(a) for a in amp]] for f, amp in zip(spec.frequency, spec.amplitude.T)]
+            writers.append(lambda: write_table(args.spectrum_out, ["frequency", *system.state_names], lines,
+                                               meta | {"kind": "amplitude spectrum", "frequency_unit": spec.unit,
+                                                       "mean_removed": True, "window": "rectangular"}))
         if args.plot is not None:
             from gearsym.plot.timeseries import plot_timeseries
 
             title = f"{model.title}: {_params_text(system)}" if _params_text(system) else model.title
-            written.append(plot_timeseries(series, args.plot, coordinate=coordinate, title=title,
-                                           window=args.window, max_frequency=args.max_frequency))
+            writers.append(lambda: [plot_timeseries(series, args.plot, coordinate=coordinate, title=title,
+                                                    window=args.window, max_frequency=args.max_frequency)])
+        written = write_each(writers)
     return _finish(None, written, "", deferred)
 
 

@@ -2,6 +2,7 @@
 
 import csv
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -100,3 +101,21 @@ def test_too_few_lyapunov_periods_are_refused_by_their_flag_before_the_model_is_
     assert any("is neither a built-in" in line for line in lines)
     assert "  - --lyapunov-periods must be 0 (none) or a whole number of periods in [20, 100000000]" \
         " (one per block of the error estimate), not '5'" in lines
+
+
+def test_a_bifurcation_figure_that_cannot_be_written_keeps_the_table(tmp_path, capsys, monkeypatch):
+    import gearsym.plot.bifurcation as figure
+    from gearsym.cli.main import main
+    from gearsym.errors import OutputError
+
+    def full_disk(*args, **kwargs):
+        raise OutputError("'d.png': no space left on device")
+
+    monkeypatch.setattr(figure, "plot_bifurcation", full_disk)
+    out = tmp_path / "d.csv"
+    model = Path(__file__).parents[1] / "data" / "ode" / "linear_oscillator.toml"
+    code = main(["bifurcation", str(model), "--range", "0.8", "1.0", "--step", "0.1", "--transient", "20",
+                 "--record", "8", "--max-period", "4", "--lyapunov-periods", "0", "--out", str(out), "--plot", str(tmp_path / "d.png")])
+    err = capsys.readouterr().err
+    assert code == 2 and "no space left on device" in err and f"written all the same: {out}" in err
+    assert out.exists() and not (tmp_path / "d.png").exists()
