@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import pickle
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -148,16 +148,20 @@ class SweepTable:
                 "lambda1_error", "reason"]
 
     def rows(self) -> list[list]:
-        out = []
+        """The CSV table's rows, one per sample (see :meth:`iter_rows`)."""
+        return list(self.iter_rows())
+
+    def iter_rows(self) -> Iterator[list]:
+        """The rows one at a time, so a large table is written without being held whole."""
         for p in self.points:
             head = [p.sweep, p.value]
             tail = [p.motion.label, p.motion.period, p.lambda1, p.lambda1_per_period, p.lambda1_error,
                     p.motion.reason]
             if len(p.samples):
-                out += [[*head, k, *[float(v) for v in s], *tail] for k, s in enumerate(p.samples)]
+                for k, s in enumerate(p.samples):
+                    yield [*head, k, *[float(v) for v in s], *tail]
             else:
-                out.append([*head, None, *[math.nan] * len(self.state_names), *tail])
-        return out
+                yield [*head, None, *[math.nan] * len(self.state_names), *tail]
 
 
 def parameter_values(start: float, stop: float, step: float) -> np.ndarray:

@@ -232,7 +232,7 @@ def _save_sweep(table, args, meta, coordinate, title) -> list:
 
     writers = []
     if args.out is not None:
-        writers.append(lambda: write_table(args.out, table.columns(), table.rows(), meta))
+        writers.append(lambda: write_table(args.out, table.columns(), table.iter_rows(), meta))
     if args.plot is not None:
         writers.append(figure)
     return write_each(writers)
@@ -328,7 +328,7 @@ def run_poincare(args) -> int:
             meta["interrupted"] = True
         writers = []
         if args.out is not None:
-            rows = [[k, float(t), *[float(x) for x in y]] for k, (t, y) in enumerate(zip(result.times, result.points))]
+            rows = ([k, float(t), *[float(x) for x in y]] for k, (t, y) in enumerate(zip(result.times, result.points)))
             writers.append(lambda: write_table(args.out, ["point", "t", *system.state_names], rows, meta))
         if args.plot is not None:
             from gearsym.plot.poincare import plot_poincare
@@ -442,10 +442,10 @@ def run_timeseries(args) -> int:
             "period": series.period}
         writers = []
         if args.out is not None:
-            history = [[float(t), *[float(x) for x in y]] for t, y in zip(series.t, series.y.T)]
+            history = ([float(t), *[float(x) for x in y]] for t, y in zip(series.t, series.y.T))
             writers.append(lambda: write_table(args.out, ["t", *system.state_names], history, meta))
         if args.spectrum_out is not None:
-            lines = [[float(f), *[float(a) for a in amp]] for f, amp in zip(spec.frequency, spec.amplitude.T)]
+            lines = ([float(f), *[float(a) for a in amp]] for f, amp in zip(spec.frequency, spec.amplitude.T))
             writers.append(lambda: write_table(args.spectrum_out, ["frequency", *system.state_names], lines,
                                                meta | {"kind": "amplitude spectrum", "frequency_unit": spec.unit,
                                                        "mean_removed": True, "window": "rectangular"}))

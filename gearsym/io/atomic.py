@@ -16,12 +16,16 @@ from __future__ import annotations
 import os
 import stat
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 
 from gearsym.errors import OutputError
 
-Content = str | bytes
+Content = str | bytes | Callable[[], str] | Iterable[str]
+"""What a file is written from: its text or bytes; an iterable of text pieces,
+written as they come (a large table is never held whole in memory); or a
+callable returning the text, called when its turn comes (after the files
+before it, so a sidecar can count the rows of the table written first)."""
 
 
 def write_text(path: str | Path, text: str) -> Path:
@@ -62,8 +66,7 @@ def write_files(files: Mapping[str | Path, Content]) -> list[Path]:
         Naming the file that could not be written and whether a previous file
         of that name is unchanged. No temporary file is left behind.
     """
-    targets = [(_target(path), content.encode("utf-8") if isinstance(content, str) else bytes(content))
-               for path, content in files.items()]
+    targets = [(_target(path), content) for path, content in files.items()]
     pending: list[tuple[str, Path]] = []
     current = None
     try:
@@ -88,12 +91,26 @@ def _target(path: str | Path) -> Path:
     return Path(path)
 
 
-def _write_temporary(target: Path, data: bytes) -> str:
-    """Write ``data`` to a new temporary file beside ``target``; return its name."""
+def _pieces(content: Content) -> Iterable[bytes]:
+    """The bytes of ``content``, piece by piece."""
+    if callable(content):
+        content = content()
+    if isinstance(content, (bytes, bytearray, memoryview)):
+        yield bytes(content)
+    elif isinstance(content, str):
+        yield content.encode("utf-8")
+    else:
+        for piece in content:
+            yield piece.encode("utf-8") if isinstance(piece, str) else bytes(piece)
+
+
+def _write_temporary(target: Path, content: Content) -> str:
+    """Write ``content`` to a new temporary file beside ``target``; return its name."""
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
     try:
         try:
-            _write_fd(fd, data)
+            for data in _pieces(content):
+                _write_fd(fd, data)
             if hasattr(os, "fchmod"):
                 os.fchmod(fd, _mode(target))
             os.fsync(fd)

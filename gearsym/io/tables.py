@@ -98,18 +98,37 @@ def dumps(value: Any, *, indent: int | None = 2) -> str:
     return json.dumps(json_safe(value), indent=indent, allow_nan=False)
 
 
-def table_text(columns: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
-    """The CSV text: a header row, then one line per row (``\\n`` line ends)."""
+CHUNK_ROWS = 4096
+
+
+def table_chunks(columns: Sequence[str], rows: Iterable[Sequence[Any]], count: list[int] | None = None):
+    """The CSV text in pieces of :data:`CHUNK_ROWS` rows: a header row, then one line per row (``\\n`` ends).
+
+    ``rows`` is consumed as the pieces are taken, so a table is never held
+    whole in memory; ``count``, if given, receives the number of rows.
+    """
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(list(columns))
     width = len(columns)
+    k = -1
     for k, row in enumerate(rows):
         row = [cell(v) for v in row]
         if len(row) != width:
             raise ValueError(f"row {k} has {len(row)} fields, the header {width}")
         writer.writerow(row)
-    return buffer.getvalue()
+        if (k + 1) % CHUNK_ROWS == 0:
+            yield buffer.getvalue()
+            buffer.seek(0)
+            buffer.truncate()
+    if count is not None:
+        count.append(k + 1)
+    yield buffer.getvalue()
+
+
+def table_text(columns: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
+    """The CSV text: a header row, then one line per row (``\\n`` line ends)."""
+    return "".join(table_chunks(columns, rows))
 
 
 def write_table(path: str | Path, columns: Sequence[str], rows: Iterable[Sequence[Any]],
@@ -117,7 +136,8 @@ def write_table(path: str | Path, columns: Sequence[str], rows: Iterable[Sequenc
     """Write ``path`` (CSV) and its sidecar; return both paths.
 
     The sidecar holds ``meta`` plus ``table`` (the CSV's file name),
-    ``columns``, ``rows`` (the row count) and ``gearsym_version``.
+    ``columns``, ``rows`` (the row count) and ``gearsym_version``. ``rows``
+    may be a generator: it is written as it comes, never held whole.
 
     Examples
     --------
@@ -130,12 +150,15 @@ def write_table(path: str | Path, columns: Sequence[str], rows: Iterable[Sequenc
     2
     """
     path = Path(path)
-    rows = list(rows)
-    text = table_text(columns, rows)
-    info = dict(meta) | {"table": path.name, "columns": list(columns), "rows": len(rows),
-                         "gearsym_version": __version__}
+    count: list[int] = []
+
+    def sidecar() -> str:
+        info = dict(meta) | {"table": path.name, "columns": list(columns), "rows": count[0],
+                             "gearsym_version": __version__}
+        return dumps(info) + "\n"
+
     side = sidecar_path(path)
-    write_files({path: text, side: dumps(info) + "\n"})
+    write_files({path: table_chunks(columns, rows, count), side: sidecar})
     return path, side
 
 

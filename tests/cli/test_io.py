@@ -188,3 +188,24 @@ def test_json_never_carries_nan():
     assert _strict(dumps(data)) == {"a": None, "b": [3, None], "z": [1.0, -2.0], "ok": True}
     with pytest.raises(ValueError, match="not JSON: NaN"):
         _strict(json.dumps({"a": float("nan")}))  # the check itself can fail
+
+
+def test_a_large_table_is_written_from_a_generator_in_pieces(tmp_path):
+    from gearsym.io import tables
+
+    taken = []
+
+    def rows():
+        for k in range(3 * tables.CHUNK_ROWS + 5):
+            taken.append(k)
+            yield [k, k / 7]
+
+    pieces = tables.table_chunks(["k", "x"], rows())
+    first = next(pieces)
+    # the first piece is out before the rows after it are made: the table is never whole in memory
+    assert first.count("\n") == tables.CHUNK_ROWS + 1 and len(taken) == tables.CHUNK_ROWS  # with the header
+    path, side = tables.write_table(tmp_path / "big.csv", ["k", "x"], rows(), {"kind": "test"})
+    with path.open(newline="") as fh:
+        read = list(csv.DictReader(fh))
+    assert len(read) == 3 * tables.CHUNK_ROWS + 5 and float(read[-1]["x"]) == (3 * tables.CHUNK_ROWS + 4) / 7
+    assert json.loads(side.read_text())["rows"] == 3 * tables.CHUNK_ROWS + 5
