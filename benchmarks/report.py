@@ -129,8 +129,10 @@ def render(results: dict) -> str:
              f"{_load(m.get('load_average_at_end'))} at the end: the machine is shared, so absolute times vary "
              "between runs; the ratios within one run are what to read.", "",
              "### Targets of issue #9", "",
-             "The C kernel speed work (tabulated forcing, tangent dynamics without waste, many parameter points "
-             "per C call) is not done yet; these rows measure what it must reach.", ""]
+             "What the C integrators do today: the excitations tabulated once per period on the RK4 grid, the "
+             "model and the integrators compiled as one unit so that the field is inlined into the step loop, "
+             "field and surface rates carried from one step to the next, and the tangent product J·Φ without a "
+             "branch per entry. Not done: many parameter points per C call. The rows say what is met.", ""]
     lines += _targets(results, matched)
     lines += _reading(results)
     lines += ["### Time per forcing period", "",
@@ -175,14 +177,15 @@ def _lambda1(results: dict) -> list[str]:
     rows = results["lambda1"]
     lines = ["### λ1 at one frequency", "",
              f"neither_shaft as above, {rows[0]['periods']} forcing periods (transient, then recorded). "
-             "gearsym's row uses the minimal routine of `gearsym/analysis/plane.py` (one tangent vector through "
-             "the monodromy of each period, saltation included); it will move to `gearsym/analysis/lyapunov.py` "
-             "when that lands. JiTCODE's `jitcode_lyap` cannot differentiate the dead zone, so its row integrates "
+             "gearsym's row is `gearsym.lyapunov` (one tangent vector through the monodromy of each period, "
+             "saltation included, QR-renormalised; its error from 20 blocks). "
+             "JiTCODE's `jitcode_lyap` cannot differentiate the dead zone, so its row integrates "
              "a hand-written tangent system, which has no saltation (so its λ1 differs).", "",
              "| row | seconds | λ1 | × gearsym |", "| --- | --- | --- | --- |"]
     base = rows[0]["seconds"]
     for r in rows:
-        lines.append(f"| {r['row']} | {r['seconds']:.3g} | {r['lambda1']:.5g} | {_ratio(r['seconds'] / base)} |")
+        lines.append(f"| {r['row']} | {r['seconds']:.3g} | {r['lambda1']:.5g} {r.get('label', '')} | "
+                     f"{_ratio(r['seconds'] / base)} |")
     return lines + [""]
 
 

@@ -207,7 +207,7 @@ def plane_workers(quick: bool) -> dict:
 
 
 def lambda1_rows(quick: bool) -> list[dict]:
-    from gearsym.analysis.plane import PlaneSettings, evaluate
+    from gearsym.analysis.lyapunov import LyapunovSettings, lyapunov
     from gearsym.engine.settings import Settings
 
     system = bench_system()
@@ -215,10 +215,11 @@ def lambda1_rows(quick: bool) -> list[dict]:
     transient, record = (100, 100) if quick else (500, 1000)
     rows = []
     start = time.perf_counter()
-    value, label = evaluate(system, Settings(steps=STEPS), PlaneSettings(quantity="lambda1", transient=transient,
-                                                                        record=record))
-    rows.append({"row": "gearsym C RK4 1024 steps, variational with saltation, renormalised per period",
-                 "seconds": time.perf_counter() - start, "lambda1": value, "label": label})
+    result = lyapunov(system, settings=Settings(steps=STEPS),
+                      lyap=LyapunovSettings(transient=transient, duration=record))
+    rows.append({"row": "gearsym.lyapunov: C RK4 1024 steps, variational with saltation, QR once a period",
+                 "seconds": time.perf_counter() - start, "lambda1": float(result.exponents_per_time[0]),
+                 "label": f"± {float(result.error[0]):.2g}"})
     if peers.jitcode_available():
         ode, _ = peers.jitcode_tangent(system.params)
         start = time.perf_counter()
