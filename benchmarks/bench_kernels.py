@@ -4,9 +4,11 @@ Run:  python benchmarks/bench_kernels.py [--calls N] [--out docs/performance-ker
 
 Every timing of one model comes from the same run, interleaved in rounds, and
 is reported as a ratio to the C backend, because the machines are noisy. The C
-kernel is called through ctypes with preallocated arrays, so its figure
-includes the ctypes call overhead that a Python caller pays; an integrator
-inside C (the engine) does not pay it.
+kernel (the model table's ``field``, with the excitations computed inside it)
+is called through ctypes with preallocated arrays, so its figure includes the
+ctypes call overhead that a Python caller pays; an integrator inside C (the
+engine) does not pay it, and the in-C loop (benchmarks/loop.c) shows what it
+pays: one ``excite`` and one ``field`` call through the table.
 """
 
 from __future__ import annotations
@@ -41,8 +43,8 @@ def lambdified(model, which):
     return sp.lambdify((eq.time, eq.states, eq.params), rhs, modules="math", cse=True)
 
 
-def in_c_loop(model, c_system):
-    """The kernel compiled with benchmarks/loop.c, so that a loop of calls runs inside C."""
+def in_c_loop(model):
+    """The model compiled with benchmarks/loop.c, so that a loop of field calls runs inside C."""
     import subprocess
     import tempfile
     from pathlib import Path
@@ -52,14 +54,17 @@ def in_c_loop(model, c_system):
     compiler, _ = find_compiler()
     tmp = Path(tempfile.mkdtemp(prefix="gearsym-bench-"))
     (tmp / "model.c").write_text(model.bundle.c_source)
+    root = Path(__file__).resolve().parents[1]
     harness = Path(__file__).with_name("loop.c").resolve()
-    subprocess.run([compiler, *FLAGS, "-o", str(tmp / "bench.so"), str(tmp / "model.c"), str(harness), "-lm"],
-                   check=True)
+    subprocess.run([compiler, *FLAGS, f"-I{root / 'templates' / 'c'}", "-o", str(tmp / "bench.so"),
+                    str(tmp / "model.c"), str(harness), "-lm"], check=True)
     lib = ctypes.CDLL(str(tmp / "bench.so"))
     P = ctypes.POINTER(ctypes.c_double)
-    lib.bench_loop.argtypes = [ctypes.c_int, ctypes.c_long, ctypes.c_double, P, P, P]
+    lib.bench_loop.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_long, ctypes.c_double, P, P, P]
     lib.bench_loop.restype = ctypes.c_double
-    return lib
+    getter = getattr(lib, f"gearsym_{model.name}_model")
+    getter.restype = ctypes.c_void_p
+    return lib, getter()
 
 
 def per_call(fn, calls):
@@ -76,31 +81,28 @@ def bench(name, calls, rounds=5):
     y = np.linspace(0.3, 1.2, n)
     t = 0.37
     out_f, out_j = np.empty(n), np.empty(n * n)
-    lib = c.library.lib
+    clib, plib = c.library, py.library
     P = ctypes.POINTER(ctypes.c_double)
-    yp, pp, fp, jp = (a.ctypes.data_as(P) for a in (y, c.p, out_f, out_j))
-    ylist, plist, flist, jlist = list(y), list(py.p), [0.0] * n, [0.0] * (n * n)
-    mod = py.library.module
+    yp, pp = (a.ctypes.data_as(P) for a in (y, c.p))
     lam_f, lam_j = lambdified(model, "rhs"), lambdified(model, "jac")
     params = [model.params[s.name] for s in model.equations.params]
     # the three agree before they are timed
-    lib.rhs(t, yp, pp, fp)
-    mod.rhs(t, ylist, plist, flist)
-    np.testing.assert_allclose(flist, out_f, rtol=1e-10)
-    np.testing.assert_allclose(lam_f(t, ylist, params), out_f, rtol=1e-9, atol=1e-12)
+    clib.field(t, y, c.p, None, out_f, None)
+    np.testing.assert_allclose(py.rhs(t, y), out_f, rtol=1e-10)
+    np.testing.assert_allclose(lam_f(t, list(y), params), out_f, rtol=1e-9, atol=1e-12)
     cases = {
-        ("rhs", "c"): lambda: lib.rhs(t, yp, pp, fp),
-        ("rhs", "python"): lambda: mod.rhs(t, ylist, plist, flist),
-        ("rhs", "lambdify"): lambda: lam_f(t, ylist, params),
-        ("jac", "c"): lambda: lib.jac(t, yp, pp, jp),
-        ("jac", "python"): lambda: mod.jac(t, ylist, plist, jlist),
-        ("jac", "lambdify"): lambda: lam_j(t, ylist, params),
+        ("rhs", "c"): lambda: clib.field(t, y, c.p, None, out_f, None),
+        ("rhs", "python"): lambda: plib.field(t, y, py.p, None, out_f, None),
+        ("rhs", "lambdify"): lambda: lam_f(t, y, params),
+        ("jac", "c"): lambda: clib.field(t, y, c.p, None, None, out_j),
+        ("jac", "python"): lambda: plib.field(t, y, py.p, None, None, out_j),
+        ("jac", "lambdify"): lambda: lam_j(t, y, params),
     }
-    loop = in_c_loop(model, c)
+    loop, table = in_c_loop(model)
     inner = 200 * calls
 
     def loop_case(which, out):
-        return lambda: loop.bench_loop(which, inner, t, yp, pp, out.ctypes.data_as(P))
+        return lambda: loop.bench_loop(table, which, inner, t, yp, pp, out.ctypes.data_as(P))
 
     samples = {k: [] for k in cases}
     samples[("rhs", "c_loop")], samples[("jac", "c_loop")] = [], []
