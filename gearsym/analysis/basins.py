@@ -40,7 +40,7 @@ from gearsym.compile.system import System
 from gearsym.engine.executor import Executor
 from gearsym.engine.integrate import flow, steps_for
 from gearsym.engine.settings import Settings, check_fields
-from gearsym.errors import IntegrationError, Interrupted, SettingsError
+from gearsym.errors import IntegrationError, Interrupted, ParameterError, SettingsError
 
 MAX_CELLS = 1_000_000
 CHUNK = 100
@@ -234,6 +234,23 @@ def cycle_of(system: System, state, period: int, settings: Settings) -> np.ndarr
     return np.array(points)
 
 
+def minimal_period(cycle: np.ndarray, tol: float) -> int:
+    """The smallest ``d`` dividing ``len(cycle)`` such that the cycle repeats every ``d`` points within
+    ``tol (1 + max |cycle|)``.
+
+    Examples
+    --------
+    >>> minimal_period(np.array([[1.0, 0.0], [2.0, 0.0], [1.0, 0.0], [2.0, 0.0]]), 1e-9)
+    2
+    """
+    n = len(cycle)
+    scale = tol * (1.0 + float(np.max(np.abs(cycle))))
+    for d in range(1, n):
+        if n % d == 0 and float(np.max(np.abs(cycle - np.roll(cycle, d, axis=0)))) <= scale:
+            return d
+    return n
+
+
 class _Divergent(Exception):
     pass
 
@@ -287,6 +304,10 @@ def settle(system: System, y0, *, settings: Settings = Settings(), bs: BasinSett
         except IntegrationError:
             cycle = None
         if cycle is not None:
+            d = minimal_period(cycle, bs.match_tol)
+            if d < n:   # the samples had not settled: the orbit shot is of a shorter period
+                return Outcome(f"period-{d}", d, f"{motion.reason}; the orbit shot from the end state has period "
+                               f"{d}", point.final_state, orbit.state, cycle[:d], orbit.stable)
             return Outcome(motion.label, n, motion.reason, point.final_state, orbit.state, cycle, orbit.stable)
     return Outcome(motion.label, n, f"{motion.reason}; shooting from the end state: {orbit.reason}",
                    point.final_state, None, point.samples[-n:], None)
@@ -353,26 +374,35 @@ def basins(system: System, *, grid: Sequence, y0=None, settings: Settings = Sett
     >>> [a.name for a in m.attractors], m.index.tolist()
     (['A0: period-1 (stable)'], [[0, 0], [0, 0]])
     """
-    for name, value, kind in (("settings", settings, Settings), ("bs", bs, BasinSettings),
-                              ("cs", cs, ClassifySettings)):
-        if not isinstance(value, kind):
-            raise SettingsError(f"{name} must be a {kind.__name__} value, not {value!r}")
     if not isinstance(system, System):
         raise SettingsError(f"the system must be a compiled gearsym System, not {system!r}")
     forcing_period_of(system)
     problems: list[str] = []
-    if isinstance(grid, (str, bytes)) or len(grid) != 2:
-        raise SettingsError(f"grid must be two (state, start, stop, count) axes, not {grid!r}")
-    x, y = (_axis(system, spec, which, problems) for spec, which in zip(grid, ("the first grid axis",
-                                                                                "the second grid axis")))
+    for name, value, kind in (("settings", settings, Settings), ("bs", bs, BasinSettings),
+                              ("cs", cs, ClassifySettings)):
+        if not isinstance(value, kind):
+            problems.append(f"{name} must be a {kind.__name__} value, not {value!r}")
+    if executor is not None and not isinstance(executor, Executor):
+        problems.append(f"executor must be an Executor value, not {executor!r}")
+    if on_cell is not None and not callable(on_cell):
+        problems.append(f"on_cell must be a function of (cell number, outcome), not {on_cell!r}")
+    x = y = None
+    if isinstance(grid, (str, bytes)) or not isinstance(grid, Sequence) or len(grid) != 2:
+        problems.append(f"grid must be two (state, start, stop, count) axes, not {grid!r}")
+    else:
+        x, y = (_axis(system, spec, which, problems) for spec, which in zip(grid, ("the first grid axis",
+                                                                                    "the second grid axis")))
     if x is not None and y is not None:
         if x.param == y.param:
             problems.append(f"the two grid axes are the same state {x.param!r}")
         elif x.count * y.count > MAX_CELLS:
             problems.append(f"the grid has {x.count * y.count} cells, more than {MAX_CELLS}")
+    try:
+        base = start_state(system, y0)
+    except ParameterError as err:
+        problems += [f"y0: {p}" for p in err.problems]
     if problems:
         raise SettingsError(problems)
-    base = start_state(system, y0)
     i, j = system.state_names.index(x.param), system.state_names.index(y.param)
     xs, ys = np.array(x.values()), np.array(y.values())
     items = [(iy * len(xs) + ix, float(xv), float(yv)) for iy, yv in enumerate(ys) for ix, xv in enumerate(xs)]
@@ -387,7 +417,7 @@ def basins(system: System, *, grid: Sequence, y0=None, settings: Settings = Sett
     try:
         with progress_bar(len(items), enabled=bs.progress, desc="cells") as bar:
             shared = (system, settings, bs, cs, tuple(base), i, j)
-            for (k, _, _), outcome in zip(items, executor.map(_cell, items, shared=shared)):
+            for outcome, (k, _, _) in zip(executor.map(_cell, items, shared=shared), items):   # read to its end
                 index.flat[k] = _assign(found, outcome, bs.match_tol)
                 if on_cell is not None:
                     on_cell(k, outcome)
@@ -410,4 +440,4 @@ def _assign(found: list[Attractor], outcome: Outcome, tol: float) -> int:
     return len(found) - 1
 
 
-__all__ = ["Attractor", "BasinMap", "BasinSettings", "Outcome", "basins", "cycle_of", "settle"]
+__all__ = ["Attractor", "BasinMap", "BasinSettings", "Outcome", "basins", "cycle_of", "minimal_period", "settle"]

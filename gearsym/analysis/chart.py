@@ -33,20 +33,24 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from numbers import Real
 from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from gearsym.analysis.basins import BasinSettings, settle
 from gearsym.analysis.classify import ClassifySettings
+from gearsym.analysis.lyapunov import start_state
 from gearsym.analysis.continuation import ContinuationSettings, resonance_curve
 from gearsym.analysis.loci import KINDS, LocusPoint, LocusSettings, continue_locus, locus_point
 from gearsym.analysis.plane import Axis, check_plane
 from gearsym.compile.system import System
 from gearsym.engine.executor import Executor
 from gearsym.engine.settings import Settings, check_fields
-from gearsym.errors import GearsymError, Interrupted, SettingsError
+from gearsym.errors import GearsymError, Interrupted, ParameterError, SettingsError
 
+MAX_RESOLUTION = 2000
+"""Raster cells a side at most: 4 million cells, a few hundred MB while the regions are found."""
 CHART_LOCUS = LocusSettings(max_points=300)
 """The chart's locus settings: fewer points than a single locus run, so that a locus that cannot get past a
 corner of a non-smooth system stops early."""
@@ -92,7 +96,7 @@ class ChartSettings:
     def __post_init__(self) -> None:
         problems: list[str] = []
         check_fields(problems, {f.name: getattr(self, f.name) for f in fields(self)}, {
-            "seeds": ("whole", 1, 1000), "resolution": ("whole", 8, 4000), "min_region": ("positive", 1.0),
+            "seeds": ("whole", 1, 1000), "resolution": ("whole", 8, MAX_RESOLUTION), "min_region": ("positive", 1.0),
             "same_tol": ("positive", 1.0), "multiplier_tol": ("positive", 1.0), "transient": ("whole", 0, 10**8),
             "record": ("whole", 2, 10**6), "lyapunov_periods": ("whole", 0, 10**8)})
         try:
@@ -270,6 +274,8 @@ def _on(system: System, L: ChartLocus, names: tuple[str, str], seed: Seed, setti
         try:
             P = locus_point(system, kind=L.kind, x=xname, y=yname, start=(guess, seed.y),
                             state=a.state + w * (b.state - a.state), multiple=L.multiple, settings=settings)
+        except Interrupted:
+            raise
         except GearsymError:
             continue
         if abs(P.x - seed.x) <= tol * (1 + abs(seed.x)):
@@ -325,11 +331,14 @@ def regions_of(loci: Sequence[ChartLocus], box, *, resolution: int, min_region: 
     keep.sort(key=lambda k: -sizes[k])
     out = np.full(labels.shape, -1, dtype=int)
     samples = []
+    boxes = ndimage.find_objects(labels)
     for rid, k in enumerate(keep):
-        mask = labels == k
-        out[mask] = rid
+        sy, sx = boxes[k - 1]
+        mask = labels[sy, sx] == k   # the region's bounding box only: cheap for many small regions
+        out[sy, sx][mask] = rid
         depth = ndimage.distance_transform_edt(np.pad(mask, 1))[1:-1, 1:-1]
-        iy, ix = np.unravel_index(int(np.argmax(depth)), depth.shape)
+        jy, jx = np.unravel_index(int(np.argmax(depth)), depth.shape)
+        iy, ix = jy + sy.start, jx + sx.start
         samples.append((x0 + (ix + 0.5) * (x1 - x0) / resolution, y0 + (iy + 0.5) * (y1 - y0) / resolution,
                         int(sizes[k])))
     return out, samples
@@ -383,24 +392,49 @@ def stability_chart(system: System, *, x: tuple[str, float, float], y: tuple[str
     >>> [L.name for L in c.loci], [r.label for r in c.regions]
     (['fold (1T)', 'fold (1T)'], ['period-1', 'period-1', 'period-1'])
     """
+    if not isinstance(system, System):
+        raise SettingsError(f"the system must be a compiled gearsym System, not {system!r}")
+    problems = []
     for name, value, kind in (("settings", settings, Settings), ("chart", chart, ChartSettings),
                               ("locus", locus, LocusSettings), ("cs", cs, ClassifySettings)):
         if not isinstance(value, kind):
-            raise SettingsError(f"{name} must be a {kind.__name__} value, not {value!r}")
-    if not isinstance(system, System):
-        raise SettingsError(f"the system must be a compiled gearsym System, not {system!r}")
-    kinds = kinds_of(list(loci))
-    problems = []
+            problems.append(f"{name} must be a {kind.__name__} value, not {value!r}")
+    if executor is not None and not isinstance(executor, Executor):
+        problems.append(f"executor must be an Executor value, not {executor!r}")
+    if log is not None and not callable(log):
+        problems.append(f"log must be a function of one line of text, not {log!r}")
+    if isinstance(loci, str):
+        loci = [k.strip() for k in loci.split(",")]
+    try:
+        kinds = kinds_of(list(loci))
+    except SettingsError as err:
+        problems += list(err.problems)
+    except TypeError:
+        problems.append(f"loci must be a sequence of locus kinds (fold, pd, ns), not {loci!r}")
+    specs = []
     for spec, which in ((x, "x"), (y, "y")):
-        if not (isinstance(spec, tuple) and len(spec) == 3 and isinstance(spec[0], str)):
+        if isinstance(spec, (str, bytes)) or not isinstance(spec, Sequence) or len(spec) != 3 or not isinstance(
+                spec[0], str):
             problems.append(f"{which} must be (name, start, stop), not {spec!r}")
-        elif not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in spec[1:]):
-            problems.append(f"{which}: the range must be two finite numbers, not {spec[1:]!r}")
+        elif not all(isinstance(v, Real) and not isinstance(v, bool) and math.isfinite(v) for v in spec[1:]):
+            problems.append(f"{which}: the range must be two finite numbers, not {tuple(spec[1:])!r}")
         elif spec[1] == spec[2]:
             problems.append(f"{which}: the range must not be empty ({spec[1]} to {spec[2]})")
-    if problems:
-        raise SettingsError(problems)
-    check_plane(system, Axis(x[0], x[1], x[2], 2), Axis(y[0], y[1], y[2], 2))
+        else:
+            specs.append((spec[0], float(spec[1]), float(spec[2])))
+    settings_problems = len(problems)
+    if len(specs) == 2:
+        try:
+            check_plane(system, Axis(*specs[0], 2), Axis(*specs[1], 2))
+        except ParameterError as err:
+            problems += list(err.problems)
+    try:
+        start_state(system, y0)
+    except ParameterError as err:
+        problems += [f"y0: {p}" for p in err.problems]
+    if problems:   # all of them at once; ParameterError when they are all about parameter or state values
+        raise (SettingsError if settings_problems else ParameterError)(problems)
+    x, y = specs
     xname, yname = x[0], y[0]
     xlo, xhi = sorted(map(float, x[1:]))
     ylo, yhi = sorted(map(float, y[1:]))
@@ -449,11 +483,11 @@ def stability_chart(system: System, *, x: tuple[str, float, float], y: tuple[str
         executor = executor or Executor()
         shared = (system, xname, yname, y0, settings, chart.basin(), cs)
         regions = []
-        for rid, ((xv, yv, cells), o) in enumerate(zip(samples, executor.map(_region_task, [s[:2] for s in samples],
-                                                                            shared=shared))):
+        outcomes = executor.map(_region_task, [s[:2] for s in samples], shared=shared)
+        for rid, (o, (xv, yv, cells)) in enumerate(zip(outcomes, samples)):   # outcomes first: read to its end
             regions.append(Region(rid, float(xv), float(yv), o.label, o.period, o.reason, cells, o.stable))
             say(f"  region {rid} at {xname} = {xv:.6g}, {yname} = {yv:.6g}: {o.label}")
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, Interrupted):
         raise Interrupted(f"interrupted: {len(traced)} loci traced", partial=partial()) from None
     return Chart((xname, float(x[1]), float(x[2])), (yname, float(y[1]), float(y[2])), tuple(traced),
                  tuple(regions), tuple(seeds), region_map, True)

@@ -36,15 +36,18 @@ continues as a neutral saddle (real multipliers whose product is 1).
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from itertools import combinations
+from numbers import Integral, Real
 
 import numpy as np
 
 from gearsym.analysis.arclength import correct, tangent
 from gearsym.analysis.continuation import BranchEnd
 from gearsym.analysis.floquet import multipliers
-from gearsym.analysis.shooting import forcing_period_of
+from gearsym.analysis.shooting import MAX_MULTIPLE, forcing_period_of
 from gearsym.compile.system import System
 from gearsym.engine.integrate import flow, steps_for
 from gearsym.engine.settings import Settings, check_fields
@@ -231,6 +234,73 @@ def _codim2_indicators(kind: str, M: np.ndarray, t: np.ndarray) -> dict[str, flo
     return out
 
 
+def _real(value) -> bool:
+    return isinstance(value, Real) and not isinstance(value, bool)
+
+
+def _is_pair(value) -> bool:
+    return (not isinstance(value, (str, bytes, dict)) and isinstance(value, (Sequence, np.ndarray))
+            and len(value) == 2 and all(_real(v) for v in value))
+
+
+def _check(system, *, kind, x, y, start, state, multiple, direction, bounds, fixed_state, settings,
+           locus) -> dict[str, tuple[float, float]]:
+    """Every problem of a locus request, raised once (:class:`SettingsError`); the bounds as a full box."""
+    if not isinstance(system, System):
+        raise SettingsError(f"the system must be a compiled gearsym System, not {system!r}")
+    problems = []
+    if not isinstance(settings, Settings):
+        problems.append(f"settings must be a Settings value, not {settings!r}")
+    if not isinstance(locus, LocusSettings):
+        problems.append(f"locus must be a LocusSettings value, not {locus!r}")
+    if not isinstance(kind, str) or kind not in KINDS:
+        problems.append(f"kind = {kind!r} is not one of {', '.join(KINDS)}")
+    for name in (x, y):
+        if not isinstance(name, str) or name not in system.param_names:
+            problems.append(f"{name!r} is not a parameter of this model (parameters: {', '.join(system.param_names)})")
+    if x == y:
+        problems.append(f"x and y must be two different parameters, not both {x!r}")
+    if kind == "neimark-sacker" and system.n_state < 2:
+        problems.append("a Neimark-Sacker locus needs at least two states")
+    if not (_is_pair(start) and all(math.isfinite(v) for v in start)):
+        problems.append(f"start must be two finite numbers (x, y), not {start!r}")
+        start = None
+    if isinstance(multiple, bool) or not isinstance(multiple, Integral) or not 1 <= multiple <= MAX_MULTIPLE:
+        problems.append(f"multiple must be a whole number in [1, {MAX_MULTIPLE}], not {multiple!r}")
+    if not (_real(direction) and math.isfinite(direction) and direction != 0):
+        problems.append(f"direction must be a nonzero number (the sign of the first step in y), not {direction!r}")
+    if fixed_state is not True and fixed_state is not False:
+        problems.append(f"fixed_state must be True or False, not {fixed_state!r}")
+    elif fixed_state and state is None:
+        problems.append("fixed_state needs the state of the orbit")
+    if state is not None:
+        try:
+            vec = np.array(state, dtype=float).ravel()
+        except (TypeError, ValueError):
+            vec = None
+        if vec is None or vec.shape != (system.n_state,) or not np.all(np.isfinite(vec)):
+            problems.append(f"state must be {system.n_state} finite numbers ({', '.join(system.state_names)}), "
+                            f"not {state!r}")
+    box = {x: (-math.inf, math.inf), y: (-math.inf, math.inf)}
+    if bounds is not None:
+        if not isinstance(bounds, dict):
+            problems.append(f"bounds must be a dict name -> (lo, hi), not {bounds!r}")
+        else:
+            for name, pair in bounds.items():
+                if name not in (x, y):
+                    problems.append(f"bounds: {name!r} is neither x = {x!r} nor y = {y!r}")
+                elif not (_is_pair(pair) and not any(math.isnan(v) for v in pair) and pair[0] < pair[1]):
+                    problems.append(f"bounds[{name!r}] must be two numbers lo < hi, not {pair!r}")
+                else:
+                    box[name] = (float(pair[0]), float(pair[1]))
+                    if start is not None and not pair[0] <= start[0 if name == x else 1] <= pair[1]:
+                        problems.append(f"the start {name} = {start[0 if name == x else 1]} lies outside "
+                                        f"bounds[{name!r}] = {tuple(pair)}")
+    if problems:
+        raise SettingsError(problems)
+    return box
+
+
 def continue_locus(
     system: System,
     *,
@@ -283,24 +353,9 @@ def continue_locus(
     >>> L.end.reason, round(L.points[-1].y, 6)
     ('left the range', 0.6)
     """
-    problems = []
-    if kind not in KINDS:
-        problems.append(f"kind = {kind!r} is not one of {', '.join(KINDS)}")
-    for name in (x, y):
-        if name not in system.param_names:
-            problems.append(f"'{name}' is not a parameter of this model (parameters: {', '.join(system.param_names)})")
-    if x == y:
-        problems.append(f"x and y must be two different parameters, not both {x!r}")
-    if kind == "neimark-sacker" and system.n_state < 2:
-        problems.append("a Neimark-Sacker locus needs at least two states")
-    if problems:
-        raise SettingsError(problems)
-    box = {x: (-np.inf, np.inf), y: (-np.inf, np.inf)} | dict(bounds or {})
-    fixed = None
-    if fixed_state:
-        if state is None:
-            raise SettingsError("fixed_state needs the state of the orbit")
-        fixed = np.array(state, dtype=float)
+    box = _check(system, kind=kind, x=x, y=y, start=start, state=state, multiple=multiple, direction=direction,
+                 bounds=bounds, fixed_state=fixed_state, settings=settings, locus=locus)
+    fixed = np.array(state, dtype=float) if fixed_state else None
     problem = _LocusProblem(system, kind, (x, y), multiple, settings, locus, fixed)
     Z0 = _first_point(problem, start, state)
     return _trace(problem, Z0, direction, box)
@@ -324,6 +379,8 @@ def locus_point(
     Useful to read a continued locus at a chosen value of ``y``: start from
     the interpolation between its two nearest points.
     """
+    _check(system, kind=kind, x=x, y=y, start=start, state=state, multiple=multiple, direction=1.0, bounds=None,
+           fixed_state=fixed_state, settings=settings, locus=locus)
     fixed = np.array(state, dtype=float) if fixed_state else None
     problem = _LocusProblem(system, kind, (x, y), multiple, settings, locus, fixed)
     Z = _first_point(problem, start, state)

@@ -13,11 +13,13 @@ from __future__ import annotations
 import sys
 
 from gearsym.cli import validate as v
-from gearsym.cli.chaos import _finish, _numbers, _positive
+from gearsym.cli.chaos import _finish as _finish_chaos
+from gearsym.cli.chaos import _numbers, _positive
 from gearsym.engine.executor import MAX_WORKERS
 from gearsym.io import paths
 
 MAX_GRID_AXIS = 2000
+MAX_RESOLUTION = 2000   # gearsym.analysis.chart.MAX_RESOLUTION (not imported: the parser stays light)
 
 
 def _range3(raw) -> tuple[str, float, float]:
@@ -122,6 +124,14 @@ def _open(args, more=lambda system, model: []):
     return system, model
 
 
+def _finish(interrupted, written, what: str, deferred, *, asked: bool, empty: str) -> int:
+    """The last lines and the exit code; an interrupted run that had nothing to save says why."""
+    if interrupted is not None and asked and not written:
+        print(f"gearsym: interrupted after {what}; nothing saved ({empty})", file=sys.stderr)
+        return interrupted.exit_code
+    return _finish_chaos(interrupted, written, what, deferred)
+
+
 def _lyapunov_cross(a) -> list[str]:
     if a.lyapunov_periods is not None and 0 < a.lyapunov_periods < 20:
         return [f"--lyapunov-periods {a.lyapunov_periods}: at least 20, or 0 for none"]
@@ -145,7 +155,7 @@ def add_chart(sub) -> None:
                   "loci (default 3)")
     v.option(p, "--subharmonics", rule=v.doubling_multiples, default="2",
              help="period multiples of the seeding curves' doubled branches (default 2; '' for none)")
-    v.option(p, "--resolution", rule=v.whole(8, 4000), default="160",
+    v.option(p, "--resolution", rule=v.whole(8, MAX_RESOLUTION), default="160",
              help="raster cells along each axis that split the box into regions (default 160)")
     v.option(p, "--out", rule=v.output_file(paths.CSV, sidecar=True), default=None,
              help="CSV table, one row per locus point (the regions and seeds go to its JSON sidecar)")
@@ -188,7 +198,6 @@ def run_chart(args) -> int:
     except Interrupted as err:
         interrupted, chart = err, err.partial
     with DeferredSignals() as deferred:
-        _summarise_chart(chart)
         meta = model_meta(model, args.argv, args.option) | {
             "kind": "stability chart", "params": system.params, "settings": settings.as_dict(),
             "chart": cs.as_dict(), "loci_kinds": list(args.loci)} | chart.meta()
@@ -201,7 +210,9 @@ def run_chart(args) -> int:
             from gearsym.plot.chart import plot_chart
 
             written.append(plot_chart(chart, args.plot, title=model.title))
-    return _finish(interrupted, written, f"{len(chart.loci)} loci", deferred)
+        _summarise_chart(chart)   # after the files: a reader that closes standard output early loses nothing
+    return _finish(interrupted, written, f"{len(chart.loci)} loci", deferred,
+                   asked=args.out is not None or args.plot is not None, empty="no locus traced")
 
 
 def _summarise_chart(chart) -> None:
@@ -266,10 +277,6 @@ def run_basins(args) -> int:
         interrupted, result = err, err.partial
     with DeferredSignals() as deferred:
         done = int((result.index >= 0).sum())
-        for a in result.attractors:
-            where = "" if a.shooting_state is None else " shooting state " + ", ".join(
-                f"{n} = {x:.8g}" for n, x in zip(system.state_names, a.shooting_state))
-            print(f"{a.name}: {a.cells} of {result.index.size} cells;{where}")
         meta = model_meta(model, args.argv, args.option) | {
             "kind": "basin map", "params": system.params, "settings": settings.as_dict(),
             "basin_settings": {k: getattr(bs, k) for k in ("transient", "record", "lyapunov_periods", "settle",
@@ -284,7 +291,12 @@ def run_basins(args) -> int:
 
             params = ", ".join(f"{k} = {system.params[k]:g}" for k in ("omega",) if k in system.params)
             written.append(plot_basins(result, args.plot, title=f"{model.title}: {params}" if params else model.title))
-    return _finish(interrupted, written, f"{done} of {result.index.size} cells", deferred)
+        for a in result.attractors:   # after the files: a reader that closes standard output early loses nothing
+            where = "" if a.shooting_state is None else " shooting state " + ", ".join(
+                f"{n} = {x:.8g}" for n, x in zip(system.state_names, a.shooting_state))
+            print(f"{a.name}: {a.cells} of {result.index.size} cells;{where}")
+    return _finish(interrupted, written, f"{done} of {result.index.size} cells", deferred,
+                   asked=args.out is not None or args.plot is not None, empty="no cell finished")
 
 
 def add_charts(sub) -> None:

@@ -129,9 +129,11 @@ _shared: Any = _NOTHING
 
 
 def _start_worker(blob: bytes | None) -> None:
-    """In each worker: ignore Ctrl-C (the parent handles it) and unpack the shared data once."""
+    """In each worker: ignore Ctrl-C (the parent handles it), let SIGTERM (the parent ending it) end it quietly,
+    and unpack the shared data once."""
     global _shared
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)   # not the command's handler, inherited through fork
     _shared = _NOTHING if blob is None else pickle.loads(blob)
 
 

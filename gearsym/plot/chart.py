@@ -51,6 +51,8 @@ def plot_chart(chart, path: str | Path, *, title: str = "") -> Path:
         ax.set_ylabel(text(yname))
         if shown:
             ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0, frameon=False)
+        if not getattr(chart, "complete", True):
+            title = f"{title} (partial: interrupted, no regions)" if title else "partial: interrupted, no regions"
         if title:
             ax.set_title(text(title))
         fig.tight_layout()
