@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 from gearsym.cli import validate as v
 from gearsym.io import paths
+from gearsym.io.atomic import write_each
 
 
 # --- rules local to these commands -----------------------------------------------------------------
@@ -37,6 +38,15 @@ def _fraction(raw) -> float:
     value = v.number(raw)
     if not 0 < value < 1:
         raise v.Invalid(f"must be a number in (0, 1), not {v._shown(raw)}")
+    return value
+
+
+def _lyapunov_periods(raw) -> int:
+    """0 (none), or a whole number of periods in [20, 1e8]: one per block of the error estimate at least."""
+    value = v.whole(0, 10**8)(raw)
+    if 0 < value < 20:
+        raise v.Invalid(f"must be 0 (none) or a whole number of periods in [20, 100000000] "
+                        f"(one per block of the error estimate), not {v._shown(raw)}")
     return value
 
 
@@ -142,8 +152,8 @@ def add_bifurcation(sub) -> None:
              help="forcing periods discarded at each point (default 1000)")
     v.option(p, "--record", rule=v.whole(2, 10**6), default="32",
              help="stroboscopic samples kept per point (default 32)")
-    v.option(p, "--lyapunov-periods", rule=v.whole(0, 10**8), default="1000",
-             help="periods of tangent dynamics for a point with no period (default 1000; 0: none)")
+    v.option(p, "--lyapunov-periods", rule=_lyapunov_periods, default="1000",
+             help="periods of tangent dynamics for a point with no period (default 1000; 0: none; else >= 20)")
     v.option(p, "--settle", rule=v.whole(0, 10**8), default="10000",
              help="periods, at most, that a point with no period and no chaos is integrated further (default 10000)")
     v.option(p, "--max-period", rule=v.whole(1, 10**4), default="16", help="largest period n looked for (default 16)")
@@ -214,15 +224,18 @@ def run_bifurcation(args) -> int:
 def _save_sweep(table, args, meta, coordinate, title) -> list:
     from gearsym.io.tables import write_table
 
-    written = []
-    if args.out is not None:
-        written += list(write_table(args.out, table.columns(), table.rows(), meta))
-    if args.plot is not None:
+    def figure() -> list:
         from gearsym.plot.bifurcation import plot_bifurcation
 
-        written.append(plot_bifurcation(table, args.plot, coordinate=coordinate, title=title,
-                                        ylim=None if args.ylim is None else tuple(sorted(args.ylim))))
-    return written
+        return [plot_bifurcation(table, args.plot, coordinate=coordinate, title=title,
+                                 ylim=None if args.ylim is None else tuple(sorted(args.ylim)))]
+
+    writers = []
+    if args.out is not None:
+        writers.append(lambda: write_table(args.out, table.columns(), table.iter_rows(), meta))
+    if args.plot is not None:
+        writers.append(figure)
+    return write_each(writers)
 
 
 def _summarise_sweep(table) -> None:
@@ -279,6 +292,7 @@ def add_poincare(sub) -> None:
 def run_poincare(args) -> int:
     from gearsym.analysis.poincare import PoincareSettings, parse_section, poincare
     from gearsym.cli.results import DeferredSignals, model_meta
+    from gearsym.errors import Interrupted
     from gearsym.io.tables import dumps, write_table
     from gearsym.plot.poincare import exponent_text
 
@@ -287,14 +301,22 @@ def run_poincare(args) -> int:
     ps = PoincareSettings(points=args.points, transient=args.transient, lyapunov=not args.no_lyapunov,
                           interval=args.interval, max_duration=args.max_duration, progress=not args.quiet)
     settings = _settings(args)
-    result = poincare(system, args.y0, section=section, settings=settings, ps=ps)
+    interrupted = None
+    try:
+        result = poincare(system, args.y0, section=section, settings=settings, ps=ps)
+    except Interrupted as err:
+        interrupted, result = err, err.partial
     with DeferredSignals() as deferred:
         summary = result.as_dict() | {"model": model.name, "hash": model.model_hash}
+        if interrupted is not None:
+            summary["interrupted"] = True
         if args.json:
             print(dumps(summary))
         else:
+            short = (" (interrupted)" if interrupted is not None
+                     else f" (fewer than {args.points} within --max-duration)")
             print(f"{model.name}: {len(result.points)} points on the section {section}"
-                  + ("" if result.complete else f" (fewer than {args.points} within --max-duration)"))
+                  + ("" if result.complete else short))
             if result.motion is not None:
                 print(f"motion: {result.motion.label} ({result.motion.reason})")
             if result.lyapunov is not None:
@@ -302,16 +324,20 @@ def run_poincare(args) -> int:
         written = []
         meta = model_meta(model, args.argv, args.option) | {"kind": "poincare map", "params": system.params,
                                                             "settings": settings.as_dict()} | result.as_dict()
+        if interrupted is not None:
+            meta["interrupted"] = True
+        writers = []
         if args.out is not None:
-            rows = [[k, float(t), *[float(x) for x in y]] for k, (t, y) in enumerate(zip(result.times, result.points))]
-            written += list(write_table(args.out, ["point", "t", *system.state_names], rows, meta))
+            rows = ([k, float(t), *[float(x) for x in y]] for k, (t, y) in enumerate(zip(result.times, result.points)))
+            writers.append(lambda: write_table(args.out, ["point", "t", *system.state_names], rows, meta))
         if args.plot is not None:
             from gearsym.plot.poincare import plot_poincare
 
-            written.append(plot_poincare(result, args.plot, coordinate=coordinate, title=model.title,
-                                         subtitle=_params_text(system)))
-    code = _finish(None, written, "", deferred)
-    if not result.complete:
+            writers.append(lambda: [plot_poincare(result, args.plot, coordinate=coordinate, title=model.title,
+                                                  subtitle=_params_text(system))])
+        written = write_each(writers)
+    code = _finish(interrupted, written, f"{len(result.points)} section points", deferred)
+    if interrupted is None and not result.complete:
         print(f"gearsym: error: only {len(result.points)} of {args.points} section points within "
               f"--max-duration {args.max_duration:g}", file=sys.stderr)
         return 3
@@ -414,21 +440,22 @@ def run_timeseries(args) -> int:
             "kind": "time series", "params": system.params, "settings": settings.as_dict(),
             "transient": args.transient, "duration": args.duration, "samples_per_period": args.samples_per_period,
             "period": series.period}
-        written = []
+        writers = []
         if args.out is not None:
-            rows = [[float(t), *[float(x) for x in y]] for t, y in zip(series.t, series.y.T)]
-            written += list(write_table(args.out, ["t", *system.state_names], rows, meta))
+            history = ([float(t), *[float(x) for x in y]] for t, y in zip(series.t, series.y.T))
+            writers.append(lambda: write_table(args.out, ["t", *system.state_names], history, meta))
         if args.spectrum_out is not None:
-            rows = [[float(f), *[float(a) for a in amp]] for f, amp in zip(spec.frequency, spec.amplitude.T)]
-            written += list(write_table(args.spectrum_out, ["frequency", *system.state_names], rows,
-                                        meta | {"kind": "amplitude spectrum", "frequency_unit": spec.unit,
-                                                "mean_removed": True, "window": "rectangular"}))
+            lines = ([float(f), *[float(a) for a in amp]] for f, amp in zip(spec.frequency, spec.amplitude.T))
+            writers.append(lambda: write_table(args.spectrum_out, ["frequency", *system.state_names], lines,
+                                               meta | {"kind": "amplitude spectrum", "frequency_unit": spec.unit,
+                                                       "mean_removed": True, "window": "rectangular"}))
         if args.plot is not None:
             from gearsym.plot.timeseries import plot_timeseries
 
             title = f"{model.title}: {_params_text(system)}" if _params_text(system) else model.title
-            written.append(plot_timeseries(series, args.plot, coordinate=coordinate, title=title,
-                                           window=args.window, max_frequency=args.max_frequency))
+            writers.append(lambda: [plot_timeseries(series, args.plot, coordinate=coordinate, title=title,
+                                                    window=args.window, max_frequency=args.max_frequency)])
+        written = write_each(writers)
     return _finish(None, written, "", deferred)
 
 
