@@ -205,15 +205,17 @@ def run_chart(args) -> int:
         meta = model_meta(model, args.argv, args.option) | {
             "kind": "stability chart", "params": system.params, "settings": settings.as_dict(),
             "chart": cs.as_dict(), "loci_kinds": list(args.loci)} | chart.meta()
-        written = []
-        if args.out is not None:
-            from gearsym.io.tables import write_table
+        from gearsym.io.atomic import write_each
+        from gearsym.io.tables import write_table
 
-            written += list(write_table(args.out, chart.columns(), chart.rows(), meta))
+        writers = []
+        if args.out is not None:
+            writers.append(lambda: write_table(args.out, chart.columns(), chart.rows(), meta))
         if args.plot is not None and (chart.loci or chart.regions):
             from gearsym.plot.chart import plot_chart
 
-            written.append(plot_chart(chart, args.plot, title=model.title))
+            writers.append(lambda: [plot_chart(chart, args.plot, title=model.title)])
+        written = write_each(writers)
         _summarise_chart(chart)   # after the files: a reader that closes standard output early loses nothing
     return _finish(interrupted, written, f"{len(chart.loci)} loci", deferred,
                    asked=args.out is not None or args.plot is not None, empty="no locus traced")
@@ -286,16 +288,19 @@ def run_basins(args) -> int:
             "kind": "basin map", "params": system.params, "settings": settings.as_dict(),
             "basin_settings": {k: getattr(bs, k) for k in ("transient", "record", "lyapunov_periods", "settle",
                                                            "bound", "match_tol")}} | result.meta()
-        written = []
-        if done and args.out is not None:
-            from gearsym.io.tables import write_table
+        from gearsym.io.atomic import write_each
+        from gearsym.io.tables import write_table
 
-            written += list(write_table(args.out, result.columns(), result.rows(), meta))
+        writers = []
+        if done and args.out is not None:
+            writers.append(lambda: write_table(args.out, result.columns(), result.rows(), meta))
         if done and args.plot is not None:
             from gearsym.plot.basins import plot_basins
 
             params = ", ".join(f"{k} = {system.params[k]:g}" for k in ("omega",) if k in system.params)
-            written.append(plot_basins(result, args.plot, title=f"{model.title}: {params}" if params else model.title))
+            title = f"{model.title}: {params}" if params else model.title
+            writers.append(lambda: [plot_basins(result, args.plot, title=title)])
+        written = write_each(writers)
         for a in result.attractors:   # after the files: a reader that closes standard output early loses nothing
             where = "" if a.shooting_state is None else " shooting state " + ", ".join(
                 f"{n} = {x:.8g}" for n, x in zip(system.state_names, a.shooting_state))
