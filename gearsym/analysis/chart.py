@@ -266,17 +266,33 @@ def _seeds_of(system: System, xname: str, lo: float, hi: float, yname: str, yv: 
     return seeds
 
 
-def _on(system: System, L: ChartLocus, names: tuple[str, str], seed: Seed, settings: Settings, tol: float) -> bool:
-    """Whether ``seed`` lies on ``L``: the locus read at the seed's ``y``, each crossing corrected onto it."""
+def _corrected_x(system: System, seed: Seed, names: tuple[str, str], settings: Settings) -> float:
+    """The seed's ``x`` corrected onto its own locus at its ``y`` (a resonance curve locates a bifurcation
+    less tightly than the locus equations do); the seed's own ``x`` when the correction fails."""
+    try:
+        P = locus_point(system, kind=seed.kind, x=names[0], y=names[1], start=(seed.x, seed.y), state=seed.state,
+                        multiple=seed.multiple, settings=settings)
+    except Interrupted:
+        raise
+    except GearsymError:
+        return seed.x
+    return float(P.x) if abs(P.x - seed.x) <= 0.01 * (1 + abs(seed.x)) else seed.x
+
+
+def _on(system: System, L: ChartLocus, names: tuple[str, str], seed: Seed, settings: Settings, tol: float,
+        seed_x: float | None = None) -> bool:
+    """Whether ``seed`` lies on ``L``: the locus read at the seed's ``y``, each crossing corrected onto it and
+    compared with ``seed_x`` (the seed corrected onto its own locus; ``seed.x`` if not given)."""
     if L.kind != seed.kind or L.multiple != seed.multiple:
         return False
+    sx = seed.x if seed_x is None else seed_x
     xname, yname = names
     for a, b in zip(L.points, L.points[1:]):
         if (a.y - seed.y) * (b.y - seed.y) > 0 or a.y == b.y:
             continue
         w = (seed.y - a.y) / (b.y - a.y)
         guess = a.x + w * (b.x - a.x)
-        if abs(guess - seed.x) > 0.05 * (1 + abs(seed.x)):
+        if abs(guess - sx) > 0.05 * (1 + abs(sx)):
             continue
         try:
             P = locus_point(system, kind=L.kind, x=xname, y=yname, start=(guess, seed.y),
@@ -285,9 +301,20 @@ def _on(system: System, L: ChartLocus, names: tuple[str, str], seed: Seed, setti
             raise
         except GearsymError:
             continue
-        if abs(P.x - seed.x) <= tol * (1 + abs(seed.x)):
+        if abs(P.x - sx) <= tol * (1 + abs(sx)):
             return True
     return False
+
+
+def _duplicate(system: System, traced: Sequence[ChartLocus], seed: Seed, points: Sequence[LocusPoint],
+               names: tuple[str, str], settings: Settings, tol: float) -> ChartLocus | None:
+    """The traced locus that a newly continued one runs along, if any: its middle point (an exact locus
+    point, so no seed correction is needed) is tested against each traced locus of its kind and period."""
+    if len(points) < 3:
+        return None
+    mid = points[len(points) // 2]
+    probe = Seed(seed.kind, seed.multiple, float(mid.x), float(mid.y), mid.state)
+    return next((L for L in traced if _on(system, L, names, probe, settings, tol)), None)
 
 
 def _trace(system: System, seed: Seed, xname: str, yname: str, box, settings: Settings,
@@ -464,7 +491,10 @@ def stability_chart(system: System, *, x: tuple[str, float, float], y: tuple[str
                 if seed.kind == "none":
                     seeds.append(seed)
                     continue
-                on = next((L for L in traced if _on(system, L, (xname, yname), seed, settings, chart.same_tol)), None)
+                same = [L for L in traced if L.kind == seed.kind and L.multiple == seed.multiple]
+                sx = _corrected_x(system, seed, (xname, yname), settings) if same else seed.x
+                on = next((L for L in same if _on(system, L, (xname, yname), seed, settings, chart.same_tol, sx)),
+                          None)
                 if on is not None:
                     seeds.append(Seed(seed.kind, seed.multiple, seed.x, seed.y, seed.state, on.id,
                                       f"on locus {on.id}, already traced"))
@@ -477,6 +507,11 @@ def stability_chart(system: System, *, x: tuple[str, float, float], y: tuple[str
                     seeds.append(Seed(seed.kind, seed.multiple, seed.x, seed.y, seed.state, None,
                                       f"not continued: {err}"))
                     say(f"  {seed.kind} ({seed.multiple}T) at {xname} = {seed.x:.6g}: not continued ({err})")
+                    continue
+                same_as = _duplicate(system, traced, seed, points, (xname, yname), settings, chart.same_tol)
+                if same_as is not None:   # the continuation from this seed ran onto a locus already traced
+                    seeds.append(Seed(seed.kind, seed.multiple, seed.x, seed.y, seed.state, same_as.id,
+                                      f"continued onto locus {same_as.id}, already traced"))
                     continue
                 L = ChartLocus(len(traced), seed.kind, seed.multiple, tuple(points), ends)
                 traced.append(L)
