@@ -102,6 +102,7 @@ _EXPORTS: dict[str, str] = {
     "IntegrationError": "gearsym.errors",
     "ShootingError": "gearsym.errors",
     "UnforcedModelError": "gearsym.errors",
+    "AperiodicForcingError": "gearsym.errors",
     "Interrupted": "gearsym.errors",
 }
 

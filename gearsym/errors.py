@@ -126,6 +126,18 @@ class UnforcedModelError(GearsymError):
     """A periodic analysis (shooting, continuation, stroboscopic maps) asked of a model with no forcing period."""
 
 
+class AperiodicForcingError(UnforcedModelError):
+    """A periodic analysis asked of a model whose field does not repeat over its forcing period.
+
+    A gear train's forcing period is one mesh period; an excitation at a
+    frequency ratio that is not a whole number (``rho_p = 0.5``, a second
+    mesh at 0.4) does not repeat over it, and an ``ode`` model may declare a
+    ``period`` its equations do not have. Periodic tools would then restart
+    each period on a different field; they refuse instead. ``simulate`` and
+    the time series integrate in absolute time and still apply.
+    """
+
+
 class UsageError(GearsymError):
     """A command-line value that is malformed or out of range, or an output path that cannot be used.
 

@@ -32,6 +32,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from gearsym.analysis.progress import progress_bar
+from gearsym.analysis.shooting import forcing_period_of
 from gearsym.compile.system import System
 from gearsym.engine.integrate import flow
 from gearsym.engine.settings import Settings, check_fields
@@ -233,6 +234,7 @@ def _units(system: System, lyap: LyapunovSettings, settings: Settings) -> tuple[
     """``(period, steps per interval, intervals, transient time, unit)``, whole periods checked for a forced model."""
     T = system.forcing_period
     if T is not None:
+        forcing_period_of(system)   # the field repeats over it, or AperiodicForcingError
         bad = [f"{name} = {value!r}" for name, value in (("transient", lyap.transient), ("duration", lyap.duration),
                                                          ("interval", lyap.interval)) if value != round(value)]
         if bad:

@@ -27,6 +27,7 @@ import numpy as np
 from gearsym.analysis.classify import ClassifySettings, Motion, classify
 from gearsym.analysis.lyapunov import LyapunovResult, advance, block_statistics, initial_vectors, qr_step, start_state
 from gearsym.analysis.progress import progress_bar
+from gearsym.analysis.shooting import forcing_period_of
 from gearsym.compile.system import System
 from gearsym.engine.integrate import flow
 from gearsym.engine.settings import Settings, check_fields
@@ -292,6 +293,8 @@ def poincare(system: System, y0=None, *, section: Section = PhaseSection(), sett
         raise SettingsError(f"ps must be a PoincareSettings value, not {ps!r}")
     _check(system, section)
     T = system.forcing_period
+    if T is not None:
+        forcing_period_of(system)   # the field repeats over it, or AperiodicForcingError
     if T is not None and ps.transient != round(ps.transient):
         raise SettingsError(f"transient = {ps.transient!r}: for a forced model it counts forcing periods and must "
                             "be a whole number")

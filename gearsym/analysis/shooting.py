@@ -21,7 +21,7 @@ from gearsym.compile.system import System
 from gearsym.engine.integrate import flow, steps_for
 from gearsym.compile.inputs import state_vector
 from gearsym.engine.settings import Settings, check_fields
-from gearsym.errors import IntegrationError, SettingsError, UnforcedModelError
+from gearsym.errors import AperiodicForcingError, IntegrationError, SettingsError, UnforcedModelError
 
 MAX_MULTIPLE = 1024
 
@@ -103,14 +103,69 @@ class PeriodicOrbit:
         }
 
 
+REPEAT_TOL = 1e-9
+"""Relative difference of the field one forcing period apart above which it does not repeat."""
+
+
 def forcing_period_of(system: System) -> float:
-    """The forcing period, or an :class:`UnforcedModelError` saying why periodic analyses do not apply."""
+    """The forcing period, checked to be one: the field repeats over it.
+
+    Raises :class:`UnforcedModelError` for an autonomous model, and
+    :class:`AperiodicForcingError` when the field at a fixed state differs one
+    forcing period apart (at four phases away from phase 0): a frequency
+    ratio that is not a whole number, or a declared ``period`` the equations
+    do not have.
+
+    Examples
+    --------
+    >>> import gearsym
+    >>> s = gearsym.derive("tests/data/ode/linear_oscillator.toml").compile(backend="c")
+    >>> round(forcing_period_of(s.with_params(omega=2.0)), 6)
+    3.141593
+    """
     T = system.forcing_period
     if T is None:
         raise UnforcedModelError(
             f"{system.name} is autonomous (its equations do not depend on time: constant stiffness, no error, "
             "no torque fluctuation), so it has no forcing period to shoot or continue over; simulate it instead")
+    worst = _repeat_error(system, T)
+    if worst > REPEAT_TOL:
+        ratios = [f"{k} = {v:g}" for k, v in system.params.items()
+                  if k.startswith("rho_") and abs(v - round(v)) > 1e-12]
+        hint = (f" ({', '.join(ratios)}: a frequency ratio that is not a whole number does not repeat over "
+                "one mesh period)" if ratios else "")
+        raise AperiodicForcingError(
+            f"{system.name}: the field does not repeat over the forcing period {T:g} (relative difference "
+            f"{worst:.2g} one period apart){hint}, so periodic analyses (shooting, continuation, stroboscopic "
+            "sweeps and maps) do not apply; simulate it instead")
     return T
+
+
+_REPEATS: dict[tuple, float] = {}
+
+
+def _repeat_error(system: System, T: float) -> float:
+    """The largest relative difference of the field at a fixed state, one forcing period apart (kept per
+    model and parameter vector: continuation asks at every residual)."""
+    key = (system.model_hash, system.backend, np.asarray(system.p).tobytes())
+    if key not in _REPEATS:
+        if len(_REPEATS) > 512:
+            _REPEATS.clear()
+        _REPEATS[key] = _field_difference(system, T)
+    return _REPEATS[key]
+
+
+def _field_difference(system: System, T: float) -> float:
+    y = 0.37 + 0.11 * np.arange(system.n_state)
+    worst = 0.0
+    with np.errstate(all="ignore"):
+        for phase in (0.1187, 0.3715, 0.6043, 0.8521):
+            a = system.rhs(phase * T, y)
+            b = system.rhs(phase * T + T, y)
+            if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+                continue
+            worst = max(worst, float(np.max(np.abs(a - b))) / (1.0 + float(np.max(np.abs(a)))))
+    return worst
 
 
 def _map(system, y, T, settings, variational):

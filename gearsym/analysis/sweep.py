@@ -29,12 +29,14 @@ from gearsym.analysis.classify import ClassifySettings, Motion, classify, detect
 from gearsym.analysis.floquet import multipliers
 from gearsym.analysis.lyapunov import block_statistics, initial_vectors, qr_step, start_state
 from gearsym.analysis.progress import progress_bar
+from gearsym.analysis.shooting import forcing_period_of
 from gearsym.compile.system import System
 from gearsym.engine.executor import Executor
 from gearsym.engine.integrate import flow
 from gearsym.engine.settings import Settings, check_fields
 from gearsym.engine.simulate import periodic_flow
-from gearsym.errors import IntegrationError, Interrupted, ParameterError, SettingsError, UnforcedModelError
+from gearsym.errors import (AperiodicForcingError, IntegrationError, Interrupted, ParameterError, SettingsError,
+                            UnforcedModelError)
 
 SWEEPS = ("up", "down", "both")
 SETTLING = ("quasi-periodic", "unresolved")   # the labels that a longer transient may still turn into a period
@@ -270,6 +272,10 @@ def sweep_point(system: System, y0, *, sweep: str, value: float, settings: Setti
     if T is None:
         return SweepPoint(sweep, value, Motion("failed", 0, "no forcing period at this value"), empty, nan, nan, nan,
                           np.full(n, nan))
+    try:
+        forcing_period_of(system)
+    except AperiodicForcingError as err:
+        return SweepPoint(sweep, value, Motion("failed", 0, str(err)), empty, nan, nan, T, np.full(n, nan))
     try:
         y = _run(system, np.array(y0, dtype=float), T, ss.transient, settings, ss.bound)
         samples = _record(system, y, T, ss.record, settings, ss.bound)

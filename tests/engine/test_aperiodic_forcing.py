@@ -1,0 +1,69 @@
+"""Periodic analyses need a field that repeats over the forcing period: a frequency ratio that is not a whole
+number, or a declared period the equations do not have, is refused instead of giving a different system."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import gearsym
+from gearsym.analysis.shooting import forcing_period_of, shoot
+from gearsym.analysis.sweep import SweepSettings, bifurcation_diagram
+from gearsym.engine.integrate import flow
+from gearsym.errors import AperiodicForcingError
+
+WRONG_PERIOD = '''kind = "ode"
+name = "wrong_period"
+states = ["x", "v"]
+period = "2*pi/omega"
+[parameters]
+zeta = 0.1
+omega = 1.0
+[equations]
+x = "v"
+v = "-2*zeta*v - x + cos(omega*t/3)"
+'''
+
+
+@pytest.fixture(scope="module")
+def micro():
+    return gearsym.load_system("micro_segment").with_params(Fp1=0.05)
+
+
+def test_a_half_ratio_torque_does_not_repeat_over_one_mesh_period(micro):
+    half = micro.with_params(rho_p=0.5)
+    T = half.forcing_period
+    # independent of the check: two periods from the same state in absolute time do not give the same map
+    y = np.array([1.0, 0.0])
+    first = flow(half, y, 0.0, T, steps=2048).y
+    second = flow(half, y, T, 2 * T, steps=2048).y
+    assert np.max(np.abs(first - second)) > 1e-3
+    with pytest.raises(AperiodicForcingError, match=r"does not repeat over the forcing period .*rho_p = 0.5"):
+        forcing_period_of(half)
+    with pytest.raises(AperiodicForcingError, match="simulate it instead"):
+        shoot(half)
+    with pytest.raises(AperiodicForcingError):
+        gearsym.lyapunov(half, lyap=gearsym.LyapunovSettings(transient=0, duration=20))
+
+
+def test_whole_ratios_repeat_and_are_accepted(micro):
+    for rho in (1.0, 2.0, 3.0):
+        s = micro.with_params(rho_p=rho)
+        assert forcing_period_of(s) == pytest.approx(s.forcing_period)
+        T = s.forcing_period
+        y = np.array([1.0, 0.0])
+        a, b = flow(s, y, 0.0, T, steps=2048).y, flow(s, y, T, 2 * T, steps=2048).y
+        np.testing.assert_allclose(a, b, atol=1e-9)
+
+
+def test_an_ode_model_declaring_a_period_its_equations_do_not_have_is_refused(tmp_path):
+    path = tmp_path / "wrong_period.toml"
+    path.write_text(WRONG_PERIOD)
+    s = gearsym.derive(path).compile(backend="python")
+    with pytest.raises(AperiodicForcingError, match="wrong_period: the field does not repeat"):
+        forcing_period_of(s)
+    # a sweep labels each such point, with the reason, and goes on
+    table = bifurcation_diagram(s, param="zeta", start=0.1, stop=0.2,
+                                step=0.1, ss=SweepSettings(transient=4, record=4, lyapunov_periods=0, settle=0))
+    assert [p.label for p in table.points] == ["failed", "failed"]
+    assert all("does not repeat" in p.motion.reason for p in table.points)
