@@ -14,6 +14,7 @@ from pathlib import Path
 
 from gearsym.cli import validate as v
 from gearsym.cli.chaos import add_chaos
+from gearsym.cli.reproduce import add_reproduce
 from gearsym.cli.scale import add_map
 from gearsym.errors import printable
 from gearsym.io import paths
@@ -340,4 +341,5 @@ def run_demo(args) -> int:
     return 0
 
 
-REGISTRY = (add_models, add_derive, add_generate, add_periodic, add_resonance, add_map, add_demo, add_doc, add_chaos)
+REGISTRY = (add_models, add_derive, add_generate, add_periodic, add_resonance, add_map, add_demo, add_doc, add_chaos,
+            add_reproduce)

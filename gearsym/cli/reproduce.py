@@ -1,0 +1,108 @@
+"""``gearsym reproduce PAPER``: redo a seed paper's figures and set every stated number beside ours.
+
+The paper, ``--figure``, ``--workers`` and the output directory are checked
+before anything is derived or computed. Each job's table (CSV with a JSON
+sidecar, written atomically) is kept in ``--out`` under a hash of its recipe
+and settings, so a rerun reuses it and an interrupted run resumes where it
+stopped; Ctrl-C still writes the report of what was done (exit 130).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from gearsym.cli import validate as v
+from gearsym.engine.executor import MAX_WORKERS
+from gearsym.errors import printable
+
+DOC_PAGE = Path("docs/reproduction.md")
+DOC_FIGURES = Path("docs/figures/reproduction")
+
+
+def _paper(raw) -> str:
+    from gearsym.reproduce import PAPER_KEYS
+
+    if raw not in PAPER_KEYS:
+        raise v.Invalid(f"unknown paper {v._shown(raw)} (papers: {', '.join(PAPER_KEYS)})", bare=True)
+    return raw
+
+
+def add_reproduce(sub) -> None:
+    p = sub.add_parser("reproduce", help="redo a seed paper's figures and compare every number its text states")
+    v.option(p, "paper", rule=_paper, metavar="PAPER", help="aihara2022 or huang2016")
+    v.option(p, "--figure", rule=v.whole(1, 99), default=None, metavar="N",
+             help="only the paper's figure N (and the figures it draws from)")
+    p.add_argument("--quick", action="store_true", help="the coarse grid (under 10 minutes on 2 cores)")
+    v.option(p, "--out", rule=v.output_directory, default="reproduction-out",
+             help="directory of the tables, figures and reproduction.md (default ./reproduction-out)")
+    v.option(p, "--workers", rule=v.whole(1, MAX_WORKERS), default="1",
+             help=f"worker processes for independent jobs, 1 to {MAX_WORKERS} (default 1)")
+    p.add_argument("--study", action="store_true",
+                   help="also run the paper's convention study (cached in --out/study)")
+    p.add_argument("--doc", action="store_true",
+                   help=f"also write {DOC_PAGE} and its figures under {DOC_FIGURES}/ (run from the repository root)")
+    v.cross(p, _cross, needs=("paper", "figure", "out"))
+    p.set_defaults(run=run_reproduce)
+
+
+def _cross(args) -> list[str]:
+    from gearsym.io import paths
+    from gearsym.reproduce import paper
+
+    problems = []
+    numbers = [f.number for f in paper(args.paper).figures]
+    if args.figure is not None and args.figure not in numbers:
+        problems.append(f"--figure {args.figure}: {args.paper} has figures {', '.join(map(str, numbers))}")
+    if args.doc:
+        problems += [f"--doc: '{DOC_PAGE}' {q}" for q in paths.file_problems(DOC_PAGE, suffixes=paths.MARKDOWN)]
+        problems += [f"--doc: '{DOC_FIGURES}' {q}" for q in paths.directory_problems(DOC_FIGURES)]
+    report = Path(args.out) / "reproduction.md"
+    if Path(args.out).is_dir():   # otherwise --out's own rule checked that it can be made
+        problems += [f"--out: '{report}' {q}" for q in
+                     paths.file_problems(report, suffixes=paths.MARKDOWN)]
+    return problems
+
+
+def _say(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
+def run_reproduce(args) -> int:
+    from gearsym.cli.results import DeferredSignals
+    from gearsym.errors import Interrupted
+    from gearsym.reproduce import PAPER_KEYS, paper
+    from gearsym.reproduce.report import write_report
+    from gearsym.reproduce.run import run_paper
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    the_paper = paper(args.paper)
+    grid = "quick" if args.quick else "full"
+    figures = None if args.figure is None else (args.figure,)
+    interrupted = False
+    try:
+        run_paper(the_paper, out, grid=grid, figures=figures, workers=args.workers, progress=_say)
+        if args.study:
+            from gearsym.reproduce.study import run_study
+
+            run_study(the_paper, out, workers=args.workers, progress=_say)
+    except KeyboardInterrupt:
+        interrupted = True
+    with DeferredSignals() as deferred:
+        papers = [paper(k) for k in PAPER_KEYS]
+        written = [write_report(papers, out, out / "reproduction.md", figures_dir=out / "figures" / "report")]
+        if args.doc:
+            written.append(write_report(papers, out, DOC_PAGE, figures_dir=DOC_FIGURES))
+    if interrupted:
+        _say(f"gearsym: interrupted; the finished jobs are kept in {printable(out)} and the report says what is "
+             f"missing ({', '.join(printable(p) for p in written)}); rerun the same command to resume")
+        raise Interrupted("interrupted")
+    for path in written:
+        _say(f"wrote {printable(path)}")
+    if deferred.received:
+        raise KeyboardInterrupt
+    return 0
+
+
+__all__ = ["add_reproduce"]

@@ -1,0 +1,383 @@
+"""Run a reproduction's jobs with the engine's own analyses, cache their tables, and load them back.
+
+Each job writes ``<out>/tables/<id>-<key>.csv`` with its JSON sidecar
+(:func:`gearsym.io.tables.write_table`) and its own figure
+``<out>/figures/<id>-<key>.png`` (:mod:`gearsym.plot`). A job whose table,
+sidecar (marked complete) and figure exist is not run again, so a rerun
+reuses the results and an interrupted run resumes with the jobs not yet done.
+Everything the report uses is read back from the CSV files, fresh or cached.
+
+Settings of each kind (``Job.settings``):
+
+* ``resonance``: ``start``, ``stop``, ``subharmonics`` (tuple), ``step`` (initial arclength), ``max_points``;
+* ``bifurcation``: ``param``, ``start``, ``stop``, ``step``, ``sweep``, ``transient``, ``record``,
+  ``lyapunov_periods``, ``settle``, ``ylim``;
+* ``poincare``: ``points``, ``transient``;
+* ``timeseries``: ``transient``, ``duration``, ``samples_per_period``, ``points`` (of the label's map);
+* ``spectra``: ``param``, ``start``, ``stop``, ``step``, ``transient``, ``duration``, ``max_frequency``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gearsym.reproduce.framework import Job
+
+STEPS = 1024   # RK4 steps per forcing period, the papers' 1024 equal intervals (Aihara §3)
+
+
+def table_path(out: Path, job: Job) -> Path:
+    return Path(out) / "tables" / f"{job.stem()}.csv"
+
+
+def figure_path(out: Path, job: Job) -> Path:
+    return Path(out) / "figures" / f"{job.stem()}.png"
+
+
+def is_done(out: Path, job: Job) -> bool:
+    """The job's table, its sidecar (complete) and its figure exist."""
+    from gearsym.io.tables import sidecar_path
+
+    table = table_path(out, job)
+    side = sidecar_path(table)
+    if not (table.is_file() and side.is_file() and figure_path(out, job).is_file()):
+        return False
+    import json
+
+    try:
+        return bool(json.loads(side.read_text(encoding="utf-8")).get("complete"))
+    except (OSError, ValueError):
+        return False
+
+
+_SYSTEMS: dict = {}
+
+
+def system_of(job: Job):
+    """The compiled system of the job (derived once per process and options), its parameters set."""
+    from gearsym.derive.pipeline import derive
+
+    key = (job.model, job.options)
+    if key not in _SYSTEMS:
+        model = derive(job.model, options=dict(job.options) or None)
+        _SYSTEMS[key] = (model, model.compile(backend="c"))
+    model, system = _SYSTEMS[key]
+    return model, system.with_params(**dict(job.params))
+
+
+def _meta(job: Job, model, system) -> dict[str, Any]:
+    return {"job": job.id, "key": job.key(), "recipe": job.recipe(), "model": model.name, "hash": model.model_hash,
+            "title": model.title, "params": system.params, "complete": True}
+
+
+def run_job(task: tuple[Job, str]) -> str:
+    """Compute one job unless cached; return its id. Module-level, so the executor can run it in a worker."""
+    job, out = task
+    out = Path(out)
+    if is_done(out, job):
+        return job.id
+    (out / "tables").mkdir(parents=True, exist_ok=True)
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    model, system = system_of(job)
+    {"resonance": _resonance, "bifurcation": _bifurcation, "poincare": _poincare, "timeseries": _timeseries,
+     "spectra": _spectra}[job.kind](job, out, model, system)
+    return job.id
+
+
+def _settings():
+    from gearsym.engine.settings import Settings
+
+    return Settings(steps=STEPS)
+
+
+def _resonance(job, out, model, system) -> None:
+    from gearsym.analysis.continuation import ContinuationSettings, resonance_curve
+    from gearsym.errors import NoSolutionError
+    from gearsym.io.tables import write_branches
+    from gearsym.plot.resonance import plot_resonance
+
+    cont = ContinuationSettings(subharmonics=tuple(job.get("subharmonics", (2,))), step=job.get("step", 0.02),
+                                max_points=job.get("max_points", 1000))
+    try:
+        branches = resonance_curve(system, start=job.get("start"), stop=job.get("stop"), settings=_settings(),
+                                   cont=cont)
+    except NoSolutionError as err:   # no orbit to start from: an empty, complete table that says why
+        branches = []
+        note = str(err)
+    else:
+        note = ""
+    meta = _meta(job, model, system) | {"kind": "resonance curve", "param": "omega", "note": note}
+    write_branches(branches, table_path(out, job), system.state_names, meta)
+    _plot_or_note(plot_resonance, branches, figure_path(out, job), title=f"{model.title}: {job.command_options()}")
+
+
+def _plot_or_note(plot, data, path, **kw) -> None:
+    if data:
+        plot(data, path, **kw)
+    else:
+        from gearsym.plot.figures import plt, save
+
+        fig, ax = plt.subplots(figsize=(5, 2))
+        ax.text(0.5, 0.5, "no result (see the table's sidecar)", ha="center", va="center")
+        ax.set_axis_off()
+        save(fig, path)
+
+
+def _bifurcation(job, out, model, system) -> None:
+    from gearsym.analysis.sweep import SweepSettings, bifurcation_diagram
+    from gearsym.io.tables import write_table
+    from gearsym.plot.bifurcation import plot_bifurcation
+
+    ss = SweepSettings(transient=job.get("transient", 1000), record=job.get("record", 32),
+                       lyapunov_periods=job.get("lyapunov_periods", 1000), settle=job.get("settle", 10000))
+    table = bifurcation_diagram(system, param=job.get("param", "omega"), start=job.get("start"),
+                                stop=job.get("stop"), step=job.get("step"), sweep=job.get("sweep", "up"),
+                                settings=_settings(), ss=ss)
+    meta = _meta(job, model, system) | {"kind": "bifurcation diagram", "param": table.param,
+                                        "section": "forcing phase 0 (t = k T)"}
+    write_table(table_path(out, job), table.columns(), table.rows(), meta)
+    ylim = job.get("ylim")
+    plot_bifurcation(table, figure_path(out, job), title=f"{model.title}: {job.command_options()}",
+                     ylim=None if ylim is None else tuple(ylim))
+
+
+def _poincare(job, out, model, system) -> None:
+    from gearsym.analysis.poincare import PoincareSettings, poincare
+    from gearsym.io.tables import write_table
+    from gearsym.plot.poincare import plot_poincare
+
+    ps = PoincareSettings(points=job.get("points", 1000), transient=job.get("transient", 1000))
+    result = poincare(system, None, settings=_settings(), ps=ps)
+    rows = [[k, float(t), *[float(x) for x in y]] for k, (t, y) in enumerate(zip(result.times, result.points))]
+    meta = _meta(job, model, system) | {"kind": "poincare map"} | result.as_dict() | {"complete": True}
+    write_table(table_path(out, job), ["point", "t", *system.state_names], rows, meta)
+    plot_poincare(result, figure_path(out, job), title=model.title, subtitle=job.command_options())
+
+
+def _timeseries(job, out, model, system) -> None:
+    from gearsym.analysis.poincare import PoincareSettings, poincare
+    from gearsym.analysis.spectra import TimeSeriesSettings, timeseries
+    from gearsym.io.tables import write_table
+    from gearsym.plot.timeseries import plot_timeseries
+
+    transient = job.get("transient", 1000)
+    ts = TimeSeriesSettings(transient=transient, duration=job.get("duration", 200),
+                            samples_per_period=job.get("samples_per_period", 128))
+    series = timeseries(system, settings=_settings(), ts=ts)
+    # the label and lambda1 of the same attractor, from its stroboscopic map (shorter than a full run)
+    label = poincare(system, None, settings=_settings(),
+                     ps=PoincareSettings(points=job.get("points", 300), transient=transient))
+    spec = series.spectrum
+    rows = [[float(f), *[float(a) for a in amp]] for f, amp in zip(spec.frequency, spec.amplitude.T)]
+    u = series.y[0]
+    meta = _meta(job, model, system) | {"kind": "time series spectrum", "frequency_unit": spec.unit,
+                                        "response_amplitude": float((u.max() - u.min()) / 2)} | {
+        "map": label.as_dict() | {"complete": True}}
+    write_table(table_path(out, job), ["frequency", *system.state_names], rows, meta)
+    plot_timeseries(series, figure_path(out, job), title=f"{model.title}: {job.command_options()}",
+                    window=20, max_frequency=job.get("max_frequency", 3.0))
+
+
+def _spectra(job, out, model, system) -> None:
+    """At each value: a time series from the previous value's end state; its half peak-to-peak and spectrum."""
+    from gearsym.analysis.spectra import TimeSeriesSettings, timeseries
+    from gearsym.analysis.sweep import parameter_values
+    from gearsym.errors import IntegrationError
+    from gearsym.io.tables import write_table
+    from gearsym.reproduce.plots import plot_spectra
+
+    param = job.get("param", "omega")
+    ts = TimeSeriesSettings(transient=job.get("transient", 300), duration=job.get("duration", 64),
+                            samples_per_period=32)
+    fmax = job.get("max_frequency", 3.0)
+    rows = []
+    y = None
+    for value in parameter_values(job.get("start"), job.get("stop"), job.get("step")):
+        at = system.with_params(**{param: float(value)})
+        try:
+            series = timeseries(at, y, settings=_settings(), ts=ts)
+        except IntegrationError:
+            rows.append([float(value), math.nan, math.nan, math.nan])
+            y = None
+            continue
+        u = series.y[0]
+        y = series.y[:, -1]
+        amp = float((u.max() - u.min()) / 2)
+        spec = series.spectrum
+        for f, a in zip(spec.frequency, spec.amplitude[0]):
+            if 0 < f <= fmax:
+                rows.append([float(value), amp, float(f), float(a)])
+    meta = _meta(job, model, system) | {"kind": "spectrum map", "param": param,
+                                        "coordinate": system.state_names[0]}
+    columns = [param, "response_amplitude", "frequency", "spectral_amplitude"]
+    write_table(table_path(out, job), columns, rows, meta)
+    plot_spectra(load(out, job), figure_path(out, job), title=f"{model.title}: {job.command_options()}")
+
+
+# --- loading back ----------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class CurvePoint:
+    value: float
+    amplitude: float
+    stable: bool | None
+    label: str
+
+
+@dataclass(frozen=True)
+class CurveBranch:
+    id: int
+    multiple: int
+    points: tuple[CurvePoint, ...]
+    end: str = ""
+
+
+@dataclass(frozen=True)
+class Curve:
+    """A resonance curve read back from its table."""
+
+    job: Job
+    branches: tuple[CurveBranch, ...]
+    note: str = ""
+    meta: dict = field(default_factory=dict, repr=False)
+
+    def of(self, multiple: int) -> tuple[CurveBranch, ...]:
+        return tuple(b for b in self.branches if b.multiple == multiple)
+
+
+@dataclass(frozen=True)
+class SweepRow:
+    sweep: str
+    value: float
+    label: str
+    period: int
+    lambda1: float
+    lambda1_per_period: float
+    samples: np.ndarray = field(repr=False)
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A bifurcation diagram read back from its table (the samples of the first state)."""
+
+    job: Job
+    points: tuple[SweepRow, ...]
+    meta: dict = field(default_factory=dict, repr=False)
+
+    def sweep(self, name: str) -> tuple[SweepRow, ...]:
+        return tuple(p for p in self.points if p.sweep == name)
+
+
+@dataclass(frozen=True)
+class Map:
+    """A Poincaré map (or a time series' map) read back: its label and largest exponent."""
+
+    job: Job
+    label: str
+    lambda1: float | None
+    lambda1_error: float | None
+    lambda1_per_period: float | None
+    points: np.ndarray = field(repr=False)
+    response_amplitude: float | None = None
+    meta: dict = field(default_factory=dict, repr=False)
+
+
+@dataclass(frozen=True)
+class SpectrumMap:
+    job: Job
+    values: np.ndarray
+    amplitude: np.ndarray
+    frequency: np.ndarray
+    spectrum: np.ndarray   # (len(values), len(frequency))
+    meta: dict = field(default_factory=dict, repr=False)
+
+
+def load(out: Path, job: Job):
+    """The job's result, read from its CSV and sidecar."""
+    from gearsym.io.tables import read_table
+
+    rows, meta = read_table(table_path(out, job))
+    if job.kind == "resonance":
+        return _load_curve(job, rows, meta)
+    if job.kind == "bifurcation":
+        return _load_sweep(job, rows, meta)
+    if job.kind == "poincare":
+        return _load_map(job, rows, meta, meta)
+    if job.kind == "timeseries":
+        return _load_map(job, [], meta, meta["map"])
+    return _load_spectra(job, rows, meta)
+
+
+def _f(text: str) -> float:
+    return float(text) if text not in ("", None) else math.nan
+
+
+def _load_curve(job, rows, meta) -> Curve:
+    ends = {e["branch"]: e for e in meta.get("branches", [])}
+    by: dict[int, list] = {}
+    mult: dict[int, int] = {}
+    for r in rows:
+        b = int(r["branch"])
+        mult[b] = int(r["multiple"])
+        stable = None if r["stable"] == "" else r["stable"] == "1"
+        by.setdefault(b, []).append(CurvePoint(_f(r["omega"]), _f(r["amplitude"]), stable, r["label"]))
+    branches = []
+    for b in sorted(by):
+        end = ends.get(b, {}).get("end") or {}
+        branches.append(CurveBranch(b, mult[b], tuple(by[b]), f"{end.get('reason', '')}"))
+    return Curve(job, tuple(branches), meta.get("note", ""), meta)
+
+
+def _load_sweep(job, rows, meta) -> Sweep:
+    param = meta.get("param", "omega")
+    state = meta["columns"][3]
+    points: list[SweepRow] = []
+    current: dict | None = None
+
+    def flush():
+        if current is not None:
+            points.append(SweepRow(current["sweep"], current["value"], current["label"], current["period"],
+                                   current["l1"], current["l1p"], np.array(current["samples"])))
+
+    for r in rows:
+        key = (r["sweep"], r[param])
+        if current is None or key != current["key"]:
+            flush()
+            current = {"key": key, "sweep": r["sweep"], "value": _f(r[param]), "label": r["label"],
+                       "period": int(float(r["period"] or 0)), "l1": _f(r["lambda1"]),
+                       "l1p": _f(r["lambda1_per_period"]), "samples": []}
+        if r["sample"] != "":
+            current["samples"].append(_f(r[state]))
+    flush()
+    return Sweep(job, tuple(points), meta)
+
+
+def _load_map(job, rows, meta, info) -> Map:
+    lyap = info.get("lyapunov") or {}
+    per_time = (lyap.get("exponents_per_time") or [None])[0]
+    err = (lyap.get("error") or [None])[0]
+    per_period = (lyap.get("exponents_per_period") or [None])[0]
+    names = info.get("state_names") or []
+    pts = np.array([[_f(r[n]) for n in names] for r in rows]) if rows and names else np.empty((0, 2))
+    return Map(job, info.get("label", ""), per_time, err, per_period, pts, meta.get("response_amplitude"), meta)
+
+
+def _load_spectra(job, rows, meta) -> SpectrumMap:
+    param = meta.get("param", "omega")
+    values = sorted({_f(r[param]) for r in rows})
+    freqs = sorted({_f(r["frequency"]) for r in rows if r["frequency"] != "nan"})
+    vi = {v: i for i, v in enumerate(values)}
+    fi = {f: i for i, f in enumerate(freqs)}
+    amp = np.full(len(values), math.nan)
+    spec = np.full((len(values), len(freqs)), math.nan)
+    for r in rows:
+        i = vi[_f(r[param])]
+        amp[i] = _f(r["response_amplitude"])
+        if r["frequency"] != "nan":
+            spec[i, fi[_f(r["frequency"])]] = _f(r["spectral_amplitude"])
+    return SpectrumMap(job, np.array(values), amp, np.array(freqs), spec, meta)
