@@ -98,10 +98,9 @@ def plot_spectra(spectra, path: str | Path, *, title: str = "") -> Path:
             df = float(np.diff(spectra.frequency).mean()) if len(spectra.frequency) > 1 else 1.0
             extent = (spectra.values[0] - step / 2, spectra.values[-1] + step / 2,
                       spectra.frequency[0] - df / 2, spectra.frequency[-1] + df / 2)
-            im = bx.imshow(level.T, origin="lower", aspect="auto", extent=extent, cmap="Greys", vmin=-4,
+            bx.imshow(level.T, origin="lower", aspect="auto", extent=extent, cmap="Greys", vmin=-4,
                            vmax=float(np.nanmax(level)))
-            fig.colorbar(im, ax=bx, label="log10 amplitude", pad=0.01)
-        bx.set_ylabel("response frequency / mesh frequency")
+        bx.set_ylabel("response frequency / mesh frequency\n(grey: log10 amplitude from -4)")
         bx.set_xlabel(param)
         if title:
             ax.set_title(text(title))

@@ -67,6 +67,10 @@ def results_of(paper: Paper, out: Path, grid: str) -> dict:
     return found
 
 
+def figure_title(job) -> str:
+    return f"{job.model}: {job.command_options()}"
+
+
 def figure_files(paper: Paper, fig: Figure, out: Path, grid: str, results: dict, target: Path) -> list[Path]:
     """The figure's images under ``target`` with stable names (copied or drawn); the ones that could be made."""
     from gearsym.reproduce import plots
@@ -77,7 +81,10 @@ def figure_files(paper: Paper, fig: Figure, out: Path, grid: str, results: dict,
         for job in fig.jobs(grid):
             if job.id in results:
                 dest = target / f"{paper.key}-fig{fig.number}-{job.id}.png"
-                shutil.copyfile(figure_path(out, job), dest)
+                if job.kind == "spectra":   # drawn again from the table, so a change of the figure needs no rerun
+                    plots.plot_spectra(results[job.id], dest, title=figure_title(job))
+                else:
+                    shutil.copyfile(figure_path(out, job), dest)
                 made.append(dest)
         return made
     dest = target / f"{paper.key}-fig{fig.number}.png"
