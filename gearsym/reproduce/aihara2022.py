@@ -30,9 +30,9 @@ def _curve(id_, model, *, params=(), options=()):
 def _sweep(id_, model, grid, *, params=(), sweep="both", step=None, settle=None):
     quick = grid == "quick"
     settings = (("param", "omega"), ("start", 0.5), ("stop", 2.0),
-                ("step", step or (0.025 if quick else 0.005)), ("sweep", sweep),
+                ("step", step or (0.025 if quick else 0.01)), ("sweep", sweep),
                 ("transient", 300 if quick else 1000), ("record", 32),
-                ("lyapunov_periods", 300 if quick else 1000), ("settle", settle or (500 if quick else 10000)))
+                ("lyapunov_periods", 300 if quick else 1000), ("settle", settle or (500 if quick else 5000)))
     return Job(id_, "bifurcation", model, params=params, settings=settings)
 
 
@@ -103,7 +103,7 @@ def _figures() -> tuple[Figure, ...]:
                "period doubling and no chaos.",
                "As Fig. 3, on both_shafts (the settle rule of docs/chaos.md lets the slow shaft modes decay).",
                (_sweep("both_bifurcation", "both_shafts", "quick", step=0.05, settle=1000),),
-               (_sweep("both_bifurcation", "both_shafts", "full", step=0.01),)),
+               (_sweep("both_bifurcation", "both_shafts", "full", step=0.02),)),
         Figure(KEY, 10, "Resonance curves for ks2 = 0.1, 0.25, 0.5, both shafts",
                "Resonance curves with both shafts for driven-shaft stiffness ks2 = 0.1 (solid), 0.25 (dotted) and "
                "0.5 (dash-dotted): the peak falls and the unstable range of the main curve shrinks as ks2 grows; a "
@@ -112,7 +112,7 @@ def _figures() -> tuple[Figure, ...]:
                "for the paper's statement that no chaos occurs for 0.1-0.5.",
                curves[10] + tuple(_sweep(id_, "both_shafts", "quick", params=(("ks2", k),), sweep="up", step=0.1)
                                   for id_, k in zip(FAMILY_SWEEPS[1:], KS2[1:])),
-               curves[10] + tuple(_sweep(id_, "both_shafts", "full", params=(("ks2", k),), sweep="up", step=0.01)
+               curves[10] + tuple(_sweep(id_, "both_shafts", "full", params=(("ks2", k),), sweep="up", step=0.05)
                                   for id_, k in zip(FAMILY_SWEEPS[1:], KS2[1:])),
                draw="family", uses=(8, 9)),
     ]

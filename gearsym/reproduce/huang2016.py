@@ -48,7 +48,7 @@ def _bif(id_, grid, *, param="omega", start, stop, quick_step, full_step, params
     quick = grid == "quick"
     settings = [("param", param), ("start", start), ("stop", stop), ("step", quick_step if quick else full_step),
                 ("sweep", "up"), ("transient", 300), ("record", 32), ("lyapunov_periods", 300),
-                ("settle", 600 if quick else 3000)]
+                ("settle", 600 if quick else 2000)]
     if ylim is not None:
         settings.append(("ylim", ylim))
     return Job(id_, "bifurcation", MODEL, options=options, params=params, settings=tuple(settings))
@@ -65,7 +65,7 @@ def _spec(id_, grid, *, param="omega", start, stop, quick_step, full_step, param
 def _figures() -> tuple[Figure, ...]:
     def zeta_sweeps(grid):
         zetas = ZETAS if grid == "quick" else FULL_ZETAS
-        return tuple(_bif(sweep_id(z), grid, start=0.2, stop=2.0, quick_step=0.02, full_step=0.005,
+        return tuple(_bif(sweep_id(z), grid, start=0.2, stop=2.0, quick_step=0.02, full_step=0.01,
                           params=(("zeta", z),), ylim=(-10, 60)) for z in zetas)
 
     def series(grid):
@@ -82,9 +82,9 @@ def _figures() -> tuple[Figure, ...]:
                       "At each omega a time series from the previous value's end state (gearsym.timeseries): the "
                       "half peak-to-peak of the DTE on top, its amplitude spectrum (in mesh frequencies, log "
                       "scale) below.",
-                      (_spec(f"spectra_zeta_{_z(z)}", "quick", start=0.2, stop=2.0, quick_step=0.05, full_step=0.01,
+                      (_spec(f"spectra_zeta_{_z(z)}", "quick", start=0.2, stop=2.0, quick_step=0.05, full_step=0.02,
                              params=(("zeta", z),)),),
-                      (_spec(f"spectra_zeta_{_z(z)}", "full", start=0.2, stop=2.0, quick_step=0.05, full_step=0.01,
+                      (_spec(f"spectra_zeta_{_z(z)}", "full", start=0.2, stop=2.0, quick_step=0.05, full_step=0.02,
                              params=(("zeta", z),)),))
 
     ext = BASE + (("Fp1", 0.02),)
