@@ -336,6 +336,27 @@ def _findings() -> tuple[Finding, ...]:
     )
 
 
+NOTES = """**Where the numbers do not reproduce, and our best explanation.**
+
+* **The lower period-doubling point (1.06, 1.113, 1.161).** On this reading the main orbit loses stability by
+  period doubling near omega = 0.82 (neither shaft), 0.88 (one) and 0.94 (both), well below the paper's values,
+  while the upper ends (1.4006, 1.41, 1.418) sit on the paper's 1.415, 1.413, 1.407. The upper end is the
+  principal parametric resonance near sqrt(2), which the `time_scale = paper` reading places correctly; the
+  lower end is set by how strongly the error excitation drives the 2T motion through the backlash, which
+  depends on the lost details of the equations (the error's phase and where it enters). The convention study
+  below shows whether any nearby reading moves it.
+* **One-shaft chaos at omega = 1.32 (rho = 0.0504).** Our one-shaft model is chaotic in a narrower band below
+  (about 1.22-1.26, Fig. 7's second map) and has a period-4 orbit at 1.32; the attractor is narrow as the paper
+  says, but it sits at a lower frequency, like the whole period-doubling cascade.
+* **The both-shaft peak at omega = 0.263.** With equal shafts (ks1 = ks2, I_D = I_L) the antisymmetric shaft
+  mode does not couple to the mesh and cannot be excited (models.md section 4), so no peak appears there;
+  it needs unequal shafts or another reading of the paper's equations.
+* **Amplitude ratios.** The ratios depend on what the amplitude measures (x or the dynamic transmission
+  error u = x - e, both given) and on which peak is "the main resonance": ours is the largest amplitude of
+  the traced main branch over 0.2 <= omega <= 2, the left-leaning primary resonance that folds near 0.43.
+* **rho.** The paper gives no unit; ours is per unit of the dimensionless time (per forcing period it is
+  about 2 pi / omega times larger)."""
+
 PAPER = Paper(
     key=KEY,
     citation="T. Aihara, K. Sakamoto, \"Theoretical analysis of nonlinear vibration characteristics of gear pair "
@@ -349,4 +370,5 @@ PAPER = Paper(
     conventions="The built-in models' defaults (models.md section 4): time_scale=paper (c1 = 1/2), "
                 "mesh_damping=always, phi_e = pi/2, backlash_origin=contact with eta the half-backlash, "
                 "backlash_eta=half, mesh_coordinate=relative, shaft_damping=physical, mu = 1/2 (equal gears).",
+    notes=NOTES,
 )

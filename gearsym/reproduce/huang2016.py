@@ -5,9 +5,9 @@ The model is the built-in ``micro_segment`` with its default reading
 compared with the paper's Omega_k directly (the screening found this fits the
 low-frequency boundaries best), ``xi = 2 zeta``, constant power, the full
 ``-D''`` over 16 harmonics, the geometric contact ratio. Sections 3.2 and 3.3
-give the mean force F_m = 0.05 directly, so those figures use
-``loading=constant_torque`` with ``Fm = 0.05``, and ``xi = 0.25`` is
-``zeta = 0.125``. Where the paper leaves a value out (rho_p of Fig. 15, rho_e
+give the mean force F_m = 0.05 directly; the model's constant-power force is
+``Fm / omega``, so those figures set ``Fm = 0.05 omega`` at their fixed
+``omega``, and ``xi = 0.25`` is ``zeta = 0.125``. Where the paper leaves a value out (rho_p of Fig. 15, rho_e
 of Fig. 19) the figure's text says which we chose.
 """
 
@@ -20,8 +20,9 @@ KEY = "huang2016"
 MODEL = "micro_segment"
 ZETAS = (0.06, 0.08, 0.10, 0.12)
 FULL_ZETAS = (0.04, 0.06, 0.08, 0.10, 0.12, 0.14)
-TORQUE = (("loading", "constant_torque"),)
-BASE = (("Fm", 0.05), ("zeta", 0.125), ("omega", 0.2), ("e1", 0.0), ("Fp1", 0.0))
+TORQUE = ()   # the model keeps constant power; the mean force F_m = Fm / omega is set through Fm below
+BASE = (("Fm", 0.05 * 0.2), ("zeta", 0.125), ("omega", 0.2), ("e1", 0.0), ("Fp1", 0.0))
+AT_065 = (("Fm", 0.05 * 0.65), ("omega", 0.65), ("rho_e", 1.0))   # Fig. 19: F_m = 0.05 at Omega_k = 0.65
 FIG7 = (("a", 0.25, "period-1"), ("b", 0.45, "period-2"), ("c", 0.552, "period-1"), ("d", 0.668, "period-2"),
         ("e", 0.72, "chaotic"), ("f", 0.752, "period-3"), ("g", 1.182, "period-2"), ("h", 1.38, "period-3"),
         ("i", 1.67, "period-2"), ("j", 1.74, "period-1"))
@@ -160,15 +161,15 @@ def _figures() -> tuple[Figure, ...]:
                "An up-sweep of e_1 from 0 to 0.3 at omega = 0.65. The paper does not give rho_e here; we use "
                "rho_e = 1 (the error at the mesh frequency).",
                (_bif("bifurcation_e1", "quick", param="e1", start=0.0, stop=0.3, quick_step=0.01, full_step=0.002,
-                     params=BASE + (("omega", 0.65), ("rho_e", 1.0)), options=TORQUE),),
+                     params=BASE + AT_065, options=TORQUE),),
                (_bif("bifurcation_e1", "full", param="e1", start=0.0, stop=0.3, quick_step=0.01, full_step=0.002,
-                     params=BASE + (("omega", 0.65), ("rho_e", 1.0)), options=TORQUE),)),
+                     params=BASE + AT_065, options=TORQUE),)),
         Figure(KEY, 20, "Frequency response against e_1", "The response along the e_1 sweep: little change of "
                "amplitude, a large change of stability.", "As Figs. 8-11 along e_1 at omega = 0.65.",
                (_spec("spectra_e1", "quick", param="e1", start=0.0, stop=0.3, quick_step=0.01, full_step=0.005,
-                      params=BASE + (("omega", 0.65), ("rho_e", 1.0)), options=TORQUE),),
+                      params=BASE + AT_065, options=TORQUE),),
                (_spec("spectra_e1", "full", param="e1", start=0.0, stop=0.3, quick_step=0.01, full_step=0.005,
-                      params=BASE + (("omega", 0.65), ("rho_e", 1.0)), options=TORQUE),)),
+                      params=BASE + AT_065, options=TORQUE),)),
     ]
     return tuple(sorted(out, key=lambda f: f.number))
 
@@ -290,7 +291,11 @@ def _statements() -> tuple[Statement, ...]:
     S.append(_s("H3.1-bifurcations", "§3.1, abstract", "the number of bifurcations decreases as zeta grows",
                 "decreasing", m.trend(_changes(ZETAS), what="label changes per sweep"),
                 "the number of label changes along each up-sweep"))
-    for name, printed in (("Fm", "0.05"), ("zeta", "0.125"), ("omega", "0.2"), ("e1", "0"), ("Fp1", "0.02")):
+    S.append(_s("H3.2-input-Fm", "§3.2", "F_m = 0.05", "0.05", _mean_force("bifurcation_rho_p"),
+                "the model's mean force Fm / omega as run", tol=0))
+    S.append(_s("H3.3-input-Fm", "§3.3", "F_m = 0.05 (also at Omega_k = 0.65)", "0.05", _mean_force("bifurcation_e1"),
+                "the model's mean force Fm / omega as run", tol=0))
+    for name, printed in (("zeta", "0.125"), ("omega", "0.2"), ("e1", "0"), ("Fp1", "0.02")):
         S.append(_s(f"H3.2-input-{name}", "§3.2", f"{name} = {printed}" + (" (xi = 0.25 = 2 zeta)"
                     if name == "zeta" else ""), printed, m.parameter("bifurcation_rho_p", name),
                     "the model's parameter as run", tol=0))
@@ -334,6 +339,14 @@ def _statements() -> tuple[Statement, ...]:
                 m.label_end("bifurcation_e1", "chaotic", 0.23, end="lower"),
                 "the lower end of a chaotic run nearest 0.23", tol=0.01))
     return tuple(S)
+
+
+def _mean_force(job):
+    @m.needs(job)
+    def f(results):
+        p = results[job].meta.get("params", {})
+        return Ours(p["Fm"] / p["omega"], f"Fm = {p['Fm']:g} at omega = {p['omega']:g} (constant power)")
+    return f
 
 
 def _sweep_max(zetas):
@@ -432,8 +445,8 @@ PAPER = Paper(
     statements=_statements(),
     findings=_findings(),
     conventions="micro_segment's defaults (models.md section 3): frequency_definition=mesh with omega compared "
-                "with the paper's Omega_k directly, xi = 2 zeta, loading=constant_power in §3.1, the full -D'' "
-                "over 16 harmonics, eps = 1.736 (involute geometry); §3.2 and §3.3 with loading=constant_torque "
-                "and Fm = 0.05.",
+                "with the paper's Omega_k directly, xi = 2 zeta, loading=constant_power, the full -D'' "
+                "over 16 harmonics, eps = 1.736 (involute geometry); in §3.2 and §3.3 Fm = 0.05 omega, so that "
+                "the mean force Fm / omega is the paper's 0.05.",
     notes=NOTES,
 )

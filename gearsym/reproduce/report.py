@@ -68,6 +68,13 @@ def paper_section(paper: Paper, out: Path, *, figures_dir: Path, link_base: Path
             lines += [f"![Fig. {fig.number}: {path.stem}]({rel})", ""]
         if not files:
             lines += ["*Not computed in this run.*", ""]
+    from gearsym.reproduce.runner import error_path
+
+    failed = [(job.id, error_path(out, job).read_text(encoding="utf-8").strip())
+              for job in paper.jobs(grid).values() if error_path(out, job).is_file()]
+    if failed:
+        lines += ["**Jobs that failed** (their rows say \"not computed\"):", ""]
+        lines += [f"* `{j}`: {_cell(why)}" for j, why in failed] + [""]
     rows = statement_rows(paper, results)
     counts = Counter(v.label for _, _, v in rows)
     lines += ["### Every stated number", "",

@@ -72,7 +72,8 @@ def system_of(job: Job):
 
 def _meta(job: Job, model, system) -> dict[str, Any]:
     return {"job": job.id, "key": job.key(), "recipe": job.recipe(), "model": model.name, "hash": model.model_hash,
-            "title": model.title, "params": system.params, "complete": True}
+            "title": model.title, "params": system.params, "complete": True,
+            "options": model.train.options.as_dict() if hasattr(getattr(model, "train", None), "options") else {}}
 
 
 def run_job(task: tuple[Job, str]) -> str:
@@ -83,10 +84,30 @@ def run_job(task: tuple[Job, str]) -> str:
         return job.id
     (out / "tables").mkdir(parents=True, exist_ok=True)
     (out / "figures").mkdir(parents=True, exist_ok=True)
-    model, system = system_of(job)
+    from gearsym.errors import GearsymError, Interrupted
+    from gearsym.io.atomic import write_text
+
+    error = error_path(out, job)
+    try:
+        model, system = system_of(job)
+        _run(job, out, model, system)
+    except Interrupted:
+        raise
+    except GearsymError as err:   # a recipe the model refuses: recorded, and the other jobs go on
+        write_text(error, str(err) + "\n")
+        return f"{job.id} FAILED: {err}"
+    if error.exists():
+        error.unlink()
+    return job.id
+
+
+def error_path(out: Path, job: Job) -> Path:
+    return Path(out) / "tables" / f"{job.stem()}.error.txt"
+
+
+def _run(job, out, model, system) -> None:
     {"resonance": _resonance, "bifurcation": _bifurcation, "poincare": _poincare, "timeseries": _timeseries,
      "spectra": _spectra}[job.kind](job, out, model, system)
-    return job.id
 
 
 def _settings():
