@@ -162,7 +162,8 @@ def pd_points(job: str, multiple: int = 1):
 
 
 def trend(values_of, *, decreasing: bool = True, what: str = "peak amplitude"):
-    """``"decreasing"`` / ``"increasing"`` / ``"mixed"`` of a sequence computed by ``values_of(results)``."""
+    """``"decreasing"`` (never rising, falling at least once) / ``"increasing"`` / ``"mixed"`` of a sequence
+    computed by ``values_of(results)``."""
     def m(results):
         vals = values_of(results)
         if vals is None:
@@ -170,7 +171,8 @@ def trend(values_of, *, decreasing: bool = True, what: str = "peak amplitude"):
         if any(v is None for v in vals):
             return Ours(None, "a value is missing")
         d = np.diff(vals)
-        word = "decreasing" if np.all(d < 0) else "increasing" if np.all(d > 0) else "mixed"
+        word = ("decreasing" if np.all(d <= 0) and np.any(d < 0) else
+                "increasing" if np.all(d >= 0) and np.any(d > 0) else "mixed")
         return Ours(word, f"{what}: " + ", ".join(f"{v:.4g}" for v in vals))
     return m
 
@@ -250,17 +252,23 @@ def labels_at(job: str, values: tuple[float, ...], paper_label: str, *, sweep: s
     return m
 
 
-def jumps(points, *, factor: float = 8.0) -> list[float]:
-    """Where the sampled response jumps: between consecutive points of a sweep whose mean sample changes by
-    more than ``factor`` times the median change and by more than 5 % of the whole range; the midpoints."""
+def jumps(points, *, factor: float = 4.0, floor: float = 0.02) -> list[float]:
+    """Where the sampled response jumps: the midpoints between consecutive points of a sweep whose mean sample
+    changes by more than ``factor`` times the change on either side (an isolated step, not a steep but continuous
+    rise such as a resonance peak) and by more than ``floor`` of the whole range of the means."""
     vals = [(p.value, float(np.mean(p.samples))) for p in points if len(p.samples) and np.all(np.isfinite(p.samples))]
     if len(vals) < 3:
         return []
     x = np.array([v for v, _ in vals])
     y = np.array([m for _, m in vals])
     d = np.abs(np.diff(y))
-    limit = max(factor * float(np.median(d)), 0.05 * float(y.max() - y.min()))
-    return [float((x[k] + x[k + 1]) / 2) for k in np.nonzero(d > limit)[0]]
+    span = float(y.max() - y.min())
+    found = []
+    for k in range(len(d)):
+        side = max(d[k - 1] if k > 0 else 0.0, d[k + 1] if k + 1 < len(d) else 0.0)
+        if d[k] > factor * side and d[k] > floor * span:
+            found.append(float((x[k] + x[k + 1]) / 2))
+    return found
 
 
 def jump_near(job: str, near: float, *, sweep: str = "up", reach: float = 0.1):

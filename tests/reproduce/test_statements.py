@@ -124,3 +124,18 @@ def test_a_jump_is_found_between_the_points_where_the_response_steps():
 
     pts = [P(value=0.1 * k, samples=np.array([1.0 + 0.01 * k if k < 5 else 4.0 + 0.01 * k])) for k in range(10)]
     assert jumps(pts) == [pytest.approx(0.45)]
+
+
+def test_a_steep_continuous_rise_is_not_a_jump():
+    import numpy as np
+
+    pts = [P(value=0.1 * k, samples=np.array([2.0 ** k])) for k in range(10)]   # a resonance flank
+    assert jumps(pts) == []
+
+
+def test_trend_words():
+    from gearsym.reproduce.measures import trend
+
+    assert trend(lambda r: [4, 2, 0, 0])({}).value == "decreasing"
+    assert trend(lambda r: [4, 5, 0])({}).value == "mixed"
+    assert trend(lambda r: [1, 1])({}).value == "mixed"
