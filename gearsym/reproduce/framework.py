@@ -24,7 +24,7 @@ from gearsym._version import __version__
 MATCH, CLOSE, NO_MATCH, NOT_COMPUTED = "match", "close", "no match", "not computed"
 VERDICTS = (MATCH, CLOSE, NO_MATCH, NOT_COMPUTED)
 GRIDS = ("quick", "full")
-KINDS = ("resonance", "bifurcation", "poincare", "timeseries", "spectra")
+KINDS = ("resonance", "bifurcation", "strobe", "poincare", "timeseries", "spectra")
 
 # Motion labels that are "no period": the papers' "unstable", "chaotic" and "unstable, even chaotic".
 NONPERIODIC = frozenset({"chaotic", "quasi-periodic", "unresolved"})
@@ -39,7 +39,8 @@ class Job:
     id : str
         A short name, unique within a paper (``"neither_resonance"``); file names start with it.
     kind : str
-        One of :data:`KINDS`.
+        One of :data:`KINDS`. ``strobe`` is a bifurcation diagram from one continuous simulation per point
+        (absolute time), for excitations whose period is not the mesh period (see runner.py).
     model : str
         A built-in model name.
     options : tuple of (str, str)

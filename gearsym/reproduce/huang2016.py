@@ -45,14 +45,16 @@ PAPER_INTERVALS = {0.06: [(0.684, 0.738), (0.752, 1.104), (1.186, 1.37), (1.64, 
                    0.12: [(0.99, 1.514)]}
 
 
-def _bif(id_, grid, *, param="omega", start, stop, quick_step, full_step, params=(), options=(), ylim=None):
+def _bif(id_, grid, *, param="omega", start, stop, quick_step, full_step, params=(), options=(), ylim=None,
+         kind="bifurcation"):
     quick = grid == "quick"
     settings = [("param", param), ("start", start), ("stop", stop), ("step", quick_step if quick else full_step),
-                ("sweep", "up"), ("transient", 300), ("record", 32), ("lyapunov_periods", 300),
-                ("settle", 600 if quick else 2000)]
+                ("transient", 300), ("record", 32)]
+    if kind == "bifurcation":
+        settings += [("sweep", "up"), ("lyapunov_periods", 300), ("settle", 600 if quick else 2000)]
     if ylim is not None:
         settings.append(("ylim", ylim))
-    return Job(id_, "bifurcation", MODEL, options=options, params=params, settings=tuple(settings))
+    return Job(id_, kind, MODEL, options=options, params=params, settings=tuple(settings))
 
 
 def _spec(id_, grid, *, param="omega", start, stop, quick_step, full_step, params=(), options=()):
@@ -114,10 +116,12 @@ def _figures() -> tuple[Figure, ...]:
                "The DTE at phase zero against the ratio of the torque-fluctuation frequency to the mesh frequency "
                "(F_m = 0.05, xi = 0.25, Omega_k = 0.2, F_p1 = 0.02): period-1 at rho_p = 0, 1, 2; 2T at 0.5, "
                "1.5; 4T at quarter values; 5T at fifths.",
-               "An up-sweep of rho_p from 0.05 (the model needs rho_p > 0) to 2, stroboscopic at the mesh period.",
-               (_bif("bifurcation_rho_p", "quick", param="rho_p", start=0.05, stop=2.0, quick_step=0.05,
+               "An up-sweep of rho_p from 0.05 (the model needs rho_p > 0) to 2: at each value one continuous "
+               "simulation (gearsym.simulate) sampled every mesh period and labelled from its samples (see the "
+               "note on fractional rho below).",
+               (_bif("bifurcation_rho_p", "quick", kind="strobe", param="rho_p", start=0.05, stop=2.0, quick_step=0.05,
                      full_step=0.01, params=ext, options=TORQUE),),
-               (_bif("bifurcation_rho_p", "full", param="rho_p", start=0.05, stop=2.0, quick_step=0.05,
+               (_bif("bifurcation_rho_p", "full", kind="strobe", param="rho_p", start=0.05, stop=2.0, quick_step=0.05,
                      full_step=0.01, params=ext, options=TORQUE),)),
         Figure(KEY, 14, "Frequency response against Omega_p",
                "The response amplitude and frequency content along the rho_p sweep: lines at combinations "
@@ -131,9 +135,9 @@ def _figures() -> tuple[Figure, ...]:
                "amplitude.",
                "An up-sweep of F_p1 from 0 to 0.2. The paper does not give rho_p for this figure; its 4T answer "
                "needs a quarter value, and we use rho_p = 0.25.",
-               (_bif("bifurcation_Fp1", "quick", param="Fp1", start=0.0, stop=0.2, quick_step=0.01,
+               (_bif("bifurcation_Fp1", "quick", kind="strobe", param="Fp1", start=0.0, stop=0.2, quick_step=0.01,
                      full_step=0.002, params=BASE + (("rho_p", 0.25),), options=TORQUE),),
-               (_bif("bifurcation_Fp1", "full", param="Fp1", start=0.0, stop=0.2, quick_step=0.01,
+               (_bif("bifurcation_Fp1", "full", kind="strobe", param="Fp1", start=0.0, stop=0.2, quick_step=0.01,
                      full_step=0.002, params=BASE + (("rho_p", 0.25),), options=TORQUE),)),
         Figure(KEY, 16, "Frequency response against F_p1", "The response along the F_p1 sweep: the amplitude "
                "grows with F_p1.", "As Figs. 8-11 along F_p1 (rho_p = 0.25).",
@@ -145,9 +149,9 @@ def _figures() -> tuple[Figure, ...]:
                "The DTE against the ratio of the error frequency to the mesh frequency (e_1 = 0.15, "
                "phi_e1 = -0.72): period-1 at integers, 4T at quarter values, 2T at halves, unstable from 2.68.",
                "An up-sweep of rho_e from 1 to 3.",
-               (_bif("bifurcation_rho_e", "quick", param="rho_e", start=1.0, stop=3.0, quick_step=0.05,
+               (_bif("bifurcation_rho_e", "quick", kind="strobe", param="rho_e", start=1.0, stop=3.0, quick_step=0.05,
                      full_step=0.01, params=BASE + (("e1", 0.15),), options=TORQUE),),
-               (_bif("bifurcation_rho_e", "full", param="rho_e", start=1.0, stop=3.0, quick_step=0.05,
+               (_bif("bifurcation_rho_e", "full", kind="strobe", param="rho_e", start=1.0, stop=3.0, quick_step=0.05,
                      full_step=0.01, params=BASE + (("e1", 0.15),), options=TORQUE),)),
         Figure(KEY, 18, "Frequency response against Omega_e", "The response along the rho_e sweep: the amplitude "
                "rises with rho_e and jumps.", "As Figs. 8-11 along rho_e.",
@@ -160,9 +164,9 @@ def _figures() -> tuple[Figure, ...]:
                "from about 0.185, chaotic from 0.23.",
                "An up-sweep of e_1 from 0 to 0.3 at omega = 0.65. The paper does not give rho_e here; we use "
                "rho_e = 1 (the error at the mesh frequency).",
-               (_bif("bifurcation_e1", "quick", param="e1", start=0.0, stop=0.3, quick_step=0.01, full_step=0.002,
+               (_bif("bifurcation_e1", "quick", kind="strobe", param="e1", start=0.0, stop=0.3, quick_step=0.01, full_step=0.002,
                      params=BASE + AT_065, options=TORQUE),),
-               (_bif("bifurcation_e1", "full", param="e1", start=0.0, stop=0.3, quick_step=0.01, full_step=0.002,
+               (_bif("bifurcation_e1", "full", kind="strobe", param="e1", start=0.0, stop=0.3, quick_step=0.01, full_step=0.002,
                      params=BASE + AT_065, options=TORQUE),)),
         Figure(KEY, 20, "Frequency response against e_1", "The response along the e_1 sweep: little change of "
                "amplitude, a large change of stability.", "As Figs. 8-11 along e_1 at omega = 0.65.",
@@ -432,7 +436,17 @@ beyond the backlash (hundreds of half-backlashes at zeta = 0.06). The paper's ch
 Omega_k ≈ 0.9 would need the response to keep meeting the back flank there. No reading screened so far
 (frequency definition, xi = zeta or 2 zeta, contact ratio; see the study below) produces them; they are an open
 finding, not something tuned away. The low-frequency windows (below omega ≈ 0.75) are where the rows come
-closest."""
+closest.
+
+**Fractional excitation ratios (Figs. 13-20).** A compiled system's forcing period is one mesh period, and the
+engine's stroboscopic tools (bifurcation_diagram, poincare, lyapunov, shooting) integrate one forcing period per
+call shifted back to [0, T]. That is right only when every excitation repeats over the mesh period. A torque
+fluctuation or error at rho_p or rho_e times the mesh frequency with a fractional ratio (rho_p = 0.5 repeats
+over 2T) is then cut off and restarted every period: a different system. The sweeps of Figs. 13, 15, 17 and 19
+therefore run one continuous simulation per point in absolute time (job kind `strobe`), sampled every mesh
+period and labelled from the samples alone, so a point without a period is `unresolved` (no exponent). The
+spectra of Figs. 14, 16, 18 and 20 record in absolute time as well (their transient is shifted, which the
+damping xi = 0.25 forgets within a few periods). The engine limitation itself is not fixed here."""
 
 PAPER = Paper(
     key=KEY,

@@ -27,7 +27,7 @@ def run_paper(paper: Paper, out: Path, *, grid: str, figures: tuple[int, ...] | 
     progress(f"{paper.key}: {len(jobs)} jobs on the {grid} grid, {len(jobs) - len(todo)} cached, "
              f"{len(todo)} to compute on {workers} worker(s)")
     # the slowest kinds first, so the workers finish together
-    order = {"bifurcation": 0, "spectra": 1, "resonance": 2, "poincare": 3, "timeseries": 4}
+    order = {"bifurcation": 0, "strobe": 1, "spectra": 1, "resonance": 2, "poincare": 3, "timeseries": 4}
     todo.sort(key=lambda j: order[j.kind])
     started = time.perf_counter()
     record_path = out / f"{paper.key}-run.json"

@@ -12,6 +12,13 @@ Settings of each kind (``Job.settings``):
 * ``resonance``: ``start``, ``stop``, ``subharmonics`` (tuple), ``step`` (initial arclength), ``max_points``;
 * ``bifurcation``: ``param``, ``start``, ``stop``, ``step``, ``sweep``, ``transient``, ``record``,
   ``lyapunov_periods``, ``settle``, ``ylim``;
+* ``strobe``: ``param``, ``start``, ``stop``, ``step``, ``transient``, ``record``, ``ylim``: as ``bifurcation``, but
+  each point is one continuous :func:`gearsym.simulate` run in absolute time, sampled every mesh period, and
+  labelled from its samples alone (no exponent: a point without a period is ``unresolved``). The engine's
+  stroboscopic tools integrate one forcing period per call shifted back to ``[0, T]``, which is right only when
+  every excitation repeats over the mesh period; a torque or error at ``rho_p`` or ``rho_e`` times the mesh
+  frequency with a fractional ratio does not (the system's ``forcing_period`` is the mesh period), so the
+  ``rho`` sweeps of Huang's sections 3.2 and 3.3 use this kind;
 * ``poincare``: ``points``, ``transient``;
 * ``timeseries``: ``transient``, ``duration``, ``samples_per_period``, ``points`` (of the label's map);
 * ``spectra``: ``param``, ``start``, ``stop``, ``step``, ``transient``, ``duration``, ``max_frequency``.
@@ -106,7 +113,7 @@ def error_path(out: Path, job: Job) -> Path:
 
 
 def _run(job, out, model, system) -> None:
-    {"resonance": _resonance, "bifurcation": _bifurcation, "poincare": _poincare, "timeseries": _timeseries,
+    {"resonance": _resonance, "bifurcation": _bifurcation, "strobe": _strobe, "poincare": _poincare, "timeseries": _timeseries,
      "spectra": _spectra}[job.kind](job, out, model, system)
 
 
@@ -165,6 +172,41 @@ def _bifurcation(job, out, model, system) -> None:
     ylim = job.get("ylim")
     plot_bifurcation(table, figure_path(out, job), title=f"{model.title}: {job.command_options()}",
                      ylim=None if ylim is None else tuple(ylim))
+
+
+def _strobe(job, out, model, system) -> None:
+    from gearsym.analysis.classify import ClassifySettings, Motion, classify
+    from gearsym.analysis.sweep import SweepPoint, SweepTable, parameter_values
+    from gearsym.engine.simulate import simulate
+    from gearsym.io.tables import write_table
+    from gearsym.plot.bifurcation import plot_bifurcation
+
+    param = job.get("param", "omega")
+    transient, record = job.get("transient", 300), job.get("record", 32)
+    n = system.n_state
+    y = np.zeros(n)
+    points = []
+    for value in parameter_values(job.get("start"), job.get("stop"), job.get("step")):
+        at = system.with_params(**{param: float(value)})
+        T = at.forcing_period
+        sim = simulate(at, y, (0.0, (transient + record) * T), t_eval=T * np.arange(transient + record + 1),
+                       settings=_settings())
+        if not sim.success:
+            points.append(SweepPoint("up", float(value), Motion("failed", 0, f"{sim.status}: {sim.message}"),
+                                     np.empty((0, n)), math.nan, math.nan, T, np.full(n, math.nan)))
+            y = np.zeros(n)
+            continue
+        samples = sim.y[:, transient + 1:].T.copy()
+        points.append(SweepPoint("up", float(value), classify(samples, cs=ClassifySettings()), samples, math.nan,
+                                 math.nan, T, sim.y[:, -1].copy()))
+        y = sim.y[:, -1].copy()
+    table = SweepTable(param, tuple(points), system.state_names)
+    meta = _meta(job, model, system) | {"kind": "stroboscopic sweep (continuous simulation per point)",
+                                        "param": param, "section": "every mesh period in absolute time"}
+    write_table(table_path(out, job), table.columns(), table.rows(), meta)
+    ylim = job.get("ylim")
+    plot_bifurcation(table, figure_path(out, job), title=f"{model.title}: {job.command_options()}",
+                     lyapunov_panel=False, ylim=None if ylim is None else tuple(ylim))
 
 
 def _poincare(job, out, model, system) -> None:
@@ -325,7 +367,7 @@ def load(out: Path, job: Job):
     rows, meta = read_table(table_path(out, job))
     if job.kind == "resonance":
         return _load_curve(job, rows, meta)
-    if job.kind == "bifurcation":
+    if job.kind in ("bifurcation", "strobe"):
         return _load_sweep(job, rows, meta)
     if job.kind == "poincare":
         return _load_map(job, rows, meta, meta)

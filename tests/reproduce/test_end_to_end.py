@@ -17,10 +17,13 @@ CURVE = Job("toy_curve", "resonance", "neither_shaft", settings=(("start", 1.6),
 SWEEP = Job("toy_sweep", "bifurcation", "neither_shaft",
             settings=(("param", "omega"), ("start", 1.8), ("stop", 1.9), ("step", 0.05), ("sweep", "up"),
                       ("transient", 300), ("record", 8), ("lyapunov_periods", 0), ("settle", 0)))
+STROBE = Job("toy_strobe", "strobe", "neither_shaft",
+             settings=(("param", "omega"), ("start", 1.8), ("stop", 1.9), ("step", 0.1), ("transient", 300),
+                       ("record", 8)))
 TOY = Paper(
     key="toy", citation="A toy paper", summary="One curve, one sweep.",
     figures=(Figure("toy", 1, "A curve and a sweep", "what the toy paper shows", "what we compute",
-                    (CURVE, SWEEP), (CURVE, SWEEP)),),
+                    (CURVE, SWEEP, STROBE), (CURVE, SWEEP, STROBE)),),
     statements=(Statement("T-peak", "toy", "§1", "the amplitude peaks at 9", "9", m.peak_value("toy_curve", 1),
                           "largest amplitude", 0.5, False, ("toy_curve",)),
                 Statement("T-label", "toy", "§1", "period-1 at 1.85", "period-1", m.label_at("toy_sweep", 1.85),
@@ -31,11 +34,15 @@ TOY = Paper(
 def test_a_toy_run_writes_tables_figures_and_a_report_and_reuses_them(tmp_path):
     out = tmp_path / "out"
     record = run_paper(TOY, out, grid="quick", progress=lambda line: None)
-    assert record["complete"] and record["computed"] == 2
+    assert record["complete"] and record["computed"] == 3
     with open(table_path(out, SWEEP), newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert sorted({float(r["omega"]) for r in rows}) == pytest.approx([1.8, 1.85, 1.9])
     assert {r["label"] for r in rows} == {"period-1"}      # far above the resonance: a simple orbit
+    strobe = load(out, STROBE)      # the same motion from one continuous simulation per point
+    assert [p.label for p in strobe.points] == ["period-1", "period-1"]
+    sampled = {round(p.value, 6): p.samples[0] for p in load(out, SWEEP).points}
+    assert strobe.points[0].samples[0] == pytest.approx(sampled[1.8], rel=1e-6)
     curve = load(out, CURVE)
     amplitudes = [p.amplitude for p in curve.branches[0].points]
     assert curve.branches[0].points[0].value == pytest.approx(1.6) and all(a > 0 for a in amplitudes)
@@ -45,7 +52,7 @@ def test_a_toy_run_writes_tables_figures_and_a_report_and_reuses_them(tmp_path):
     assert f"{max(amplitudes):.5g}" in text or f"{max(amplitudes):.4g}" in text
     assert "| T-label |" in text and "period-1 | match" in text
     figures = sorted(p.name for p in (out / "figures" / "report").iterdir())
-    assert figures == ["toy-fig1-toy_curve.png", "toy-fig1-toy_sweep.png"]
+    assert figures == ["toy-fig1-toy_curve.png", "toy-fig1-toy_strobe.png", "toy-fig1-toy_sweep.png"]
     assert "(figures/report/toy-fig1-toy_curve.png)" in text
     assert "gearsym reproduce toy --figure 1 --quick" in text
     again = run_paper(TOY, out, grid="quick", progress=lambda line: None)
