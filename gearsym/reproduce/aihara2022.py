@@ -206,6 +206,10 @@ def _statements() -> tuple[Statement, ...]:
                 "largest 2T amplitude, both / neither", tol=0.05, relative=True))
     S.append(_s("A4.3-small-peak", "§4.3, Fig. 8", "a small peak at omega = 0.263 (both shafts)", "0.263",
                 m.local_peak(BOTH, 1, 0.263, (0.2, 0.45)), "the local maximum of the main branch nearest 0.263"))
+    S.append(_s("A4.3-small-peak-ks2-0.5", "§4.3, Figs. 8 and 10 (our check)", "the same small peak, looked for "
+                "with unequal shafts (ks2 = 0.5 of Fig. 10; not a claim of the paper)", "0.263",
+                m.local_peak(FAMILY[2], 1, 0.263, (0.2, 0.45)),
+                "the local maximum of the ks2 = 0.5 main branch nearest 0.263"))
     S.append(_s("A4.3-main-unstable", "§4.3, Fig. 8", "unstable solutions in the main resonance at omega "
                 "1.161-1.407", ("1.161", "1.407"), m.unstable_interval(BOTH, 1, (1.161, 1.407)),
                 "the unstable stretch of the main branch"))
@@ -349,8 +353,9 @@ NOTES = """**Where the numbers do not reproduce, and our best explanation.**
   (about 1.22-1.26, Fig. 7's second map) and has a period-4 orbit at 1.32; the attractor is narrow as the paper
   says, but it sits at a lower frequency, like the whole period-doubling cascade.
 * **The both-shaft peak at omega = 0.263.** With equal shafts (ks1 = ks2, I_D = I_L) the antisymmetric shaft
-  mode does not couple to the mesh and cannot be excited (models.md section 4), so no peak appears there;
-  it needs unequal shafts or another reading of the paper's equations.
+  mode does not couple to the mesh and cannot be excited (models.md section 4), so no peak appears there.
+  With unequal shafts it does appear: the row A4.3-small-peak-ks2-0.5 finds it on the ks2 = 0.5 curve of
+  Fig. 10. The paper's Fig. 8 may have been computed with unequal shaft data, or with another reading.
 * **Amplitude ratios.** The ratios depend on what the amplitude measures (x or the dynamic transmission
   error u = x - e, both given) and on which peak is "the main resonance": ours is the largest amplitude of
   the traced main branch over 0.2 <= omega <= 2, the left-leaning primary resonance that folds near 0.43.

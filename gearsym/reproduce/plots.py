@@ -68,10 +68,15 @@ def plot_intervals(sweeps, zetas, path: str | Path, *, paper=None, title: str = 
             for a, b in runs(up, lambda p: p.label in NONPERIODIC):
                 ax.plot([a, b if b > a else a + 0.004], [zeta, zeta], "-", color="black", lw=5,
                         solid_capstyle="butt")
+            multi = lambda p: p.label.startswith("period-") and p.label != "period-1"
+            for a, b in runs(up, multi):
+                ax.plot([a, b if b > a else a + 0.004], [zeta - 0.005, zeta - 0.005], "-", color="tab:blue", lw=2,
+                        solid_capstyle="butt")
             for a, b in (paper or {}).get(zeta, []):
                 ax.plot([a, b], [zeta + 0.006, zeta + 0.006], "-", color="0.6", lw=3, solid_capstyle="butt")
         handles = [plt.Line2D([], [], color="black", lw=5, label="gearsym: no period (chaotic, quasi-periodic, "
                                                                    "unresolved)")]
+        handles.append(plt.Line2D([], [], color="tab:blue", lw=2, label="gearsym: period 2 or more"))
         if paper:
             handles.append(plt.Line2D([], [], color="0.6", lw=3, label="Huang & Xiong: unstable or chaotic"))
         ax.legend(handles=handles, loc="upper left", frameon=False, fontsize=7)
