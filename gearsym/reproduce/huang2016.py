@@ -390,8 +390,8 @@ def _findings() -> tuple[Finding, ...]:
             return None
         have = [z for z in FULL_ZETAS if sweep_id(z) in results]
         changes = _changes(ZETAS)(results)
-        d = [b - a for a, b in zip(counts, counts[1:])]
-        verdict = "match" if all(x < 0 for x in d) else "close" if counts[-1] < counts[0] else "no match"
+        falling = [m.trend(lambda r, v=v: v)({}).value == "decreasing" for v in (counts, changes)]
+        verdict = "match" if all(falling) else "close" if any(falling) else "no match"
         return verdict, ("jumps per sweep for zeta = " + ", ".join(f"{z:g}: {c}" for z, c in zip(have, counts))
                          + "; label changes " + ", ".join(map(str, changes)))
 
