@@ -17,7 +17,10 @@ at a time (``mesh_damping``, ``backlash_origin``, ``backlash_eta``,
 ``phi_e`` in quarter turns. The Huang study is the full product of
 ``frequency_definition`` (mesh, paper), the damping reading (``xi = 2 zeta``,
 the default, or ``xi = zeta``, i.e. the model's ``zeta`` halved) and the
-contact ratio (1.736 geometric, 1.9).
+contact ratio (1.736 geometric, 1.9), scored on the zeta = 0.06 and 0.12
+paragraphs with coarse up-sweeps (step 0.04, 200 periods of transient, no
+settling), so windows narrower than the step are missed by every reading: the
+scores rank the readings, they are not the verdicts of the statement table.
 """
 
 from __future__ import annotations
@@ -192,12 +195,25 @@ def _markdown(paper: Paper, scored) -> str:
         mine = sorted((s for s in scored if s[0] == model), key=lambda s: s[2])
         ids = [sid for sid, _, _ in mine[0][3]]
         default = next((s[2] for s in mine if s[1] == "defaults" or s[1].startswith(HUANG_DEFAULT)), math.nan)
-        lines += [f"**{model}** (scored on {', '.join(ids)}). Best: `{mine[0][1]}`, score {mine[0][2]:.3f}; "
+        scored_on = ", ".join(ids) if len(ids) <= 8 else f"the {len(ids)} statements below"
+        lines += [f"**{model}** (scored on {scored_on}). Best: `{mine[0][1]}`, score {mine[0][2]:.3f}; "
                   f"the defaults score {default:.3f}.", "",
-                  "| combination | score | " + " | ".join(ids) + " |",
-                  "| --- | --- | " + " | ".join("---" for _ in ids) + " |"]
-        for _, label, score, errors in mine:
-            lines.append(f"| {label} | {score:.3f} | " + " | ".join(f"{e:.2f} ({v.label})" for _, e, v in errors) + " |")
+                  ]
+        if len(ids) <= 8:   # one row per combination
+            lines += ["| combination | score | " + " | ".join(ids) + " |",
+                      "| --- | --- | " + " | ".join("---" for _ in ids) + " |"]
+            for _, label, score, errors in mine:
+                lines.append(f"| {label} | {score:.3f} | "
+                             + " | ".join(f"{e:.2f} ({v.label})" for _, e, v in errors) + " |")
+        else:               # many statements: one row per statement, one column per combination
+            lines += [", ".join(f"C{k + 1} = `{c[1]}`" for k, c in enumerate(mine)) + ".", "",
+                      "| statement | " + " | ".join(f"C{k + 1}" for k in range(len(mine))) + " |",
+                      "| --- | " + " | ".join("---" for _ in mine) + " |",
+                      "| **score** | " + " | ".join(f"**{c[2]:.3f}**" for c in mine) + " |"]
+            for k, sid in enumerate(ids):
+                lines.append(f"| {sid} | " + " | ".join(f"{c[3][k][1]:.2f}" + ("" if c[3][k][2].label == "no match"
+                                                                              else f" ({c[3][k][2].label})")
+                                                       for c in mine) + " |")
         never = [sid for k, sid in enumerate(ids) if all(s[3][k][2].label not in ("match", "close") for s in mine)]
         if never:
             lines += ["", f"No combination matches or comes close on: {', '.join(never)}."]
