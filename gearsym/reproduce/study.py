@@ -39,8 +39,10 @@ def error_of(value, ours) -> float:
     Examples
     --------
     >>> from gearsym.reproduce.framework import Ours
-    >>> error_of("1.06", Ours(0.818)), error_of(("1.0", "2.0"), Ours((1.1, 2.0))), error_of("chaotic", None)
-    (0.22830188679245284, 0.10000000000000009, 1.0)
+    >>> [round(e, 6) for e in (error_of("1.06", Ours(0.818)), error_of(("1.0", "2.0"), Ours((1.1, 2.0))))]
+    [0.228302, 0.1]
+    >>> error_of("chaotic", None)
+    1.0
     """
     from gearsym.reproduce.framework import labels_agree
 
