@@ -87,7 +87,7 @@ def run_reproduce(args) -> int:
             from gearsym.reproduce.study import run_study
 
             run_study(the_paper, out, workers=args.workers, progress=_say)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, Interrupted):   # Ctrl-C in a worker's job or between jobs
         interrupted = True
     with DeferredSignals() as deferred:
         papers = [paper(k) for k in PAPER_KEYS]

@@ -1,6 +1,7 @@
 """A toy reproduction end to end: jobs computed and cached, figures, CSV tables, the report; CLI errors."""
 
 import csv
+import json
 import subprocess
 import sys
 
@@ -75,3 +76,27 @@ def test_bad_input_exits_2_with_one_line(tmp_path, args, message):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0]
     assert not (tmp_path / "o").exists()     # nothing computed, nothing written
+
+
+def test_ctrl_c_keeps_the_finished_jobs_and_a_rerun_computes_only_the_rest(tmp_path, monkeypatch):
+    import gearsym.reproduce.run as run_module
+
+    real, calls = run_module.run_job, []
+
+    def first_then_ctrl_c(task):
+        calls.append(task[0].id)
+        if len(calls) > 1:
+            raise KeyboardInterrupt
+        return real(task)
+
+    monkeypatch.setattr(run_module, "run_job", first_then_ctrl_c)
+    out = tmp_path / "out"
+    with pytest.raises(KeyboardInterrupt):
+        run_paper(TOY, out, grid="quick", progress=lambda line: None)
+    record = json.loads((out / "toy-run.json").read_text())
+    assert record["computed"] == 1 and not record["complete"]
+    text = write_report([TOY], out, out / "reproduction.md", figures_dir=out / "figures" / "report").read_text()
+    assert "not computed" in text
+    monkeypatch.setattr(run_module, "run_job", real)
+    again = run_paper(TOY, out, grid="quick", progress=lambda line: None)
+    assert again["computed"] == 2 and again["complete"]
