@@ -40,7 +40,9 @@ def run_paper(paper: Paper, out: Path, *, grid: str, figures: tuple[int, ...] | 
             progress(f"  done {job_id} ({done}/{len(todo)}, {time.perf_counter() - started:.0f} s)")
     finally:
         elapsed = time.perf_counter() - started
-        record = {"paper": paper.key, "grid": grid, "workers": workers, "jobs": len(jobs),
+        same = previous.get("grid") == grid
+        used = workers if done or not same else max(workers, previous.get("workers", workers))
+        record = {"paper": paper.key, "grid": grid, "workers": used, "jobs": len(jobs),
                   "computed": done, "seconds": spent + elapsed,
                   "complete": all(is_done(out, j) for j in paper.jobs(grid).values()),
                   "figures": sorted({f.number for f in paper.figures} if figures is None else figures)}
