@@ -405,7 +405,8 @@ def _findings() -> tuple[Finding, ...]:
         text = "; ".join(f"zeta {z:g}: " + (", ".join(f"{a:.3g}–{b:.3g}" for a, b in s) or "none")
                          for z, s in spans.items())
         counts = [len(s) for s in spans.values()]
-        verdict = "no match" if not any(counts) else "close" if counts[-1] <= counts[0] else "no match"
+        with_any = sum(1 for c in counts if c)
+        verdict = "no match" if with_any < 2 else "close" if counts[-1] <= counts[0] else "no match"
         return verdict, "intervals without a period: " + text
 
     def internal_vs_external(results):
