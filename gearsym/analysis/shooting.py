@@ -19,6 +19,7 @@ import numpy as np
 from gearsym.analysis.floquet import multipliers, stability
 from gearsym.compile.system import System
 from gearsym.engine.integrate import flow, steps_for
+from gearsym.engine.periodicity import REPEAT_TOL, repeat_error
 from gearsym.compile.inputs import state_vector
 from gearsym.engine.settings import Settings, check_fields
 from gearsym.errors import AperiodicForcingError, IntegrationError, SettingsError, UnforcedModelError
@@ -103,10 +104,6 @@ class PeriodicOrbit:
         }
 
 
-REPEAT_TOL = 1e-9
-"""Relative difference of the field one forcing period apart above which it does not repeat."""
-
-
 def forcing_period_of(system: System) -> float:
     """The forcing period, checked to be one: the field repeats over it.
 
@@ -128,7 +125,7 @@ def forcing_period_of(system: System) -> float:
         raise UnforcedModelError(
             f"{system.name} is autonomous (its equations do not depend on time: constant stiffness, no error, "
             "no torque fluctuation), so it has no forcing period to shoot or continue over; simulate it instead")
-    worst = _repeat_error(system, T)
+    worst = repeat_error(system)
     if worst > REPEAT_TOL:
         ratios = [f"{k} = {v:g}" for k, v in system.params.items()
                   if k.startswith("rho_") and abs(v - round(v)) > 1e-12]
@@ -139,33 +136,6 @@ def forcing_period_of(system: System) -> float:
             f"{worst:.2g} one period apart){hint}, so periodic analyses (shooting, continuation, stroboscopic "
             "sweeps and maps) do not apply; simulate it instead")
     return T
-
-
-_REPEATS: dict[tuple, float] = {}
-
-
-def _repeat_error(system: System, T: float) -> float:
-    """The largest relative difference of the field at a fixed state, one forcing period apart (kept per
-    model and parameter vector: continuation asks at every residual)."""
-    key = (system.model_hash, system.backend, np.asarray(system.p).tobytes())
-    if key not in _REPEATS:
-        if len(_REPEATS) > 512:
-            _REPEATS.clear()
-        _REPEATS[key] = _field_difference(system, T)
-    return _REPEATS[key]
-
-
-def _field_difference(system: System, T: float) -> float:
-    y = 0.37 + 0.11 * np.arange(system.n_state)
-    worst = 0.0
-    with np.errstate(all="ignore"):
-        for phase in (0.1187, 0.3715, 0.6043, 0.8521):
-            a = system.rhs(phase * T, y)
-            b = system.rhs(phase * T + T, y)
-            if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
-                continue
-            worst = max(worst, float(np.max(np.abs(a - b))) / (1.0 + float(np.max(np.abs(a)))))
-    return worst
 
 
 def _map(system, y, T, settings, variational):

@@ -18,7 +18,6 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from gearsym.analysis.lyapunov import advance, start_state
-from gearsym.analysis.shooting import forcing_period_of
 from gearsym.compile.system import System
 from gearsym.engine.settings import Settings, check_fields
 from gearsym.engine.simulate import Events, simulate, steps_over
@@ -154,7 +153,6 @@ def timeseries(system: System, y0=None, *, settings: Settings = Settings(),
         raise SettingsError(f"ts must be a TimeSeriesSettings value, not {ts!r}")
     T = system.forcing_period
     if T is not None:
-        forcing_period_of(system)   # the field repeats over it, or AperiodicForcingError
         bad = [f"{k} = {v!r}" for k, v in (("transient", ts.transient), ("duration", ts.duration)) if v != round(v)]
         if bad:
             raise SettingsError(f"{', '.join(bad)}: for a forced model these count forcing periods and must be whole "

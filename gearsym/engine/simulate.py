@@ -22,6 +22,7 @@ import numpy as np
 
 from gearsym.compile.system import System
 from gearsym.engine.integrate import flow
+from gearsym.engine.periodicity import repeats
 from gearsym.engine.settings import Settings
 from gearsym.errors import IntegrationError, ParameterError, SettingsError
 
@@ -148,7 +149,9 @@ def logged_flow(system: System, y, t0: float, t1: float, *, steps: int, settings
 def period_segments(system: System, t0: float, t1: float) -> list[tuple[float, float, float]]:
     """``[t0, t1]`` cut at the multiples of the forcing period: ``(a, b, shift)`` with ``a - shift`` in ``[0, T)``.
 
-    An autonomous model gives the one segment ``(t0, t1, 0)``. Boundaries within rounding of ``t0`` or
+    An autonomous model gives the one segment ``(t0, t1, 0)``; a field that
+    does not repeat over the forcing period (:mod:`gearsym.engine.periodicity`)
+    gives the same cuts with no shift, so it is integrated in absolute time. Boundaries within rounding of ``t0`` or
     ``t1`` are not cuts.
 
     Examples
@@ -160,6 +163,13 @@ def period_segments(system: System, t0: float, t1: float) -> list[tuple[float, f
     T = system.forcing_period
     if T is None:
         return [(float(t0), float(t1), 0.0)]
+    if hasattr(system, "rhs") and not repeats(system):
+        # the field does not repeat over T: the pieces keep their absolute times (no shift)
+        return [(a, b, 0.0) for a, b, _ in _cuts(float(t0), float(t1), T)]
+    return _cuts(float(t0), float(t1), T)
+
+
+def _cuts(t0: float, t1: float, T: float) -> list[tuple[float, float, float]]:
     tol = 1e-12 * max(1.0, abs(t0), abs(t1))
     k = math.floor((t0 + tol) / T)
     out = []

@@ -67,3 +67,16 @@ def test_an_ode_model_declaring_a_period_its_equations_do_not_have_is_refused(tm
                                 step=0.1, ss=SweepSettings(transient=4, record=4, lyapunov_periods=0, settle=0))
     assert [p.label for p in table.points] == ["failed", "failed"]
     assert all("does not repeat" in p.motion.reason for p in table.points)
+
+
+def test_simulate_and_time_series_run_in_absolute_time_when_the_field_does_not_repeat(micro):
+    half = micro.with_params(rho_p=0.5)
+    T = half.forcing_period
+    y = np.array([1.0, 0.0])
+    # the reference: one integrator call over [0, 4T] in absolute time, no period cut at all
+    reference = flow(half, y, 0.0, 4 * T, steps=4 * 4096).y
+    sim = gearsym.simulate(half, y, (0.0, 4 * T), t_eval=[0.0, 1.3 * T, 4 * T])
+    np.testing.assert_allclose(sim.y[:, -1], reference, rtol=1e-6, atol=1e-6)
+    series = gearsym.timeseries(half, y, ts=gearsym.TimeSeriesSettings(transient=0, duration=4,
+                                                                         samples_per_period=64))
+    np.testing.assert_allclose(series.y[:, -1], reference, rtol=1e-6, atol=1e-6)

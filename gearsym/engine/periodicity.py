@@ -1,0 +1,62 @@
+"""Whether a forced model's field repeats over its forcing period.
+
+A gear train's forcing period is one mesh period. An excitation at a
+frequency ratio that is not a whole number (``rho_p = 0.5``, a second mesh
+at 0.4 with time-varying stiffness) does not repeat over it, and an ``ode``
+model may declare a ``period`` its equations do not have. The integrators
+then must run in absolute time (no shift of each period into ``[0, T)``),
+and the periodic analyses do not apply (:func:`gearsym.analysis.shooting.forcing_period_of`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+REPEAT_TOL = 1e-9
+"""Relative difference of the field one forcing period apart above which it does not repeat."""
+
+_PHASES = (0.1187, 0.3715, 0.6043, 0.8521)   # away from phase 0, where excitations may jump
+_KNOWN: dict[tuple, float] = {}
+
+
+def repeat_error(system) -> float:
+    """The largest relative difference of the field at a fixed state one forcing period apart (0 when autonomous).
+
+    Kept per model and parameter vector (continuation asks at every residual).
+
+    Examples
+    --------
+    >>> import gearsym
+    >>> s = gearsym.derive("tests/data/ode/linear_oscillator.toml").compile(backend="c")
+    >>> repeat_error(s) < REPEAT_TOL
+    True
+    """
+    T = system.forcing_period
+    if T is None:
+        return 0.0
+    key = (system.model_hash, system.backend, np.asarray(system.p).tobytes())
+    if key not in _KNOWN:
+        if len(_KNOWN) > 512:
+            _KNOWN.clear()
+        _KNOWN[key] = _difference(system, T)
+    return _KNOWN[key]
+
+
+def repeats(system) -> bool:
+    """Whether the field repeats over the forcing period (``True`` for an autonomous model)."""
+    return repeat_error(system) <= REPEAT_TOL
+
+
+def _difference(system, T: float) -> float:
+    y = 0.37 + 0.11 * np.arange(system.n_state)
+    worst = 0.0
+    with np.errstate(all="ignore"):
+        for phase in _PHASES:
+            a = system.rhs(phase * T, y)
+            b = system.rhs(phase * T + T, y)
+            if np.all(np.isfinite(a)) and np.all(np.isfinite(b)):
+                worst = max(worst, float(np.max(np.abs(a - b))) / (1.0 + float(np.max(np.abs(a)))))
+    return worst
+
+
+__all__ = ["REPEAT_TOL", "repeat_error", "repeats"]
