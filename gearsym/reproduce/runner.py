@@ -14,11 +14,10 @@ Settings of each kind (``Job.settings``):
   ``lyapunov_periods``, ``settle``, ``ylim``;
 * ``strobe``: ``param``, ``start``, ``stop``, ``step``, ``transient``, ``record``, ``ylim``: as ``bifurcation``, but
   each point is one continuous :func:`gearsym.simulate` run in absolute time, sampled every mesh period, and
-  labelled from its samples alone (no exponent: a point without a period is ``unresolved``). The engine's
-  stroboscopic tools integrate one forcing period per call shifted back to ``[0, T]``, which is right only when
-  every excitation repeats over the mesh period; a torque or error at ``rho_p`` or ``rho_e`` times the mesh
-  frequency with a fractional ratio does not (the system's ``forcing_period`` is the mesh period), so the
-  ``rho`` sweeps of Huang's sections 3.2 and 3.3 use this kind;
+  labelled from its samples alone (no exponent: a point without a period is ``unresolved``). A torque or error
+  at ``rho_p`` or ``rho_e`` times the mesh frequency with a fractional ratio does not repeat over the forcing
+  period (one mesh period), so the engine's periodic tools refuse it (``AperiodicForcingError``); the ``rho``
+  sweeps of Huang's sections 3.2 and 3.3 use this kind;
 * ``poincare``: ``points``, ``transient``;
 * ``timeseries``: ``transient``, ``duration``, ``samples_per_period``, ``points`` (of the label's map);
 * ``spectra``: ``param``, ``start``, ``stop``, ``step``, ``transient``, ``duration``, ``max_frequency``.
