@@ -78,7 +78,7 @@ def _targets(results: dict, matched: dict) -> list[str]:
     var = rows[("neither_shaft", "gearsym C RK4, 1024 steps/period, variational")]["ms_per_period"]
     ivp = [v for (m, row), v in matched.items() if m == "neither_shaft" and row.startswith("solve_ivp")]
     jit = [v for (m, row), v in matched.items() if m == "neither_shaft" and row.startswith("JiTCODE")]
-    lam = {r["row"].split()[0]: r for r in results["lambda1"]}
+    lam = {r["row"].split()[0].split(".")[0]: r for r in results["lambda1"]}
     two = next(d for d in results["diagram"] if d["workers"] == 2)
     carried = results["carried"]
     carried_ratio = carried["seconds"] / carried["periods"] * 1e3 / floor
@@ -193,9 +193,10 @@ def _sweeps(results: dict) -> list[str]:
     floor = results["floor_ms_per_period"]
     lines = ["### Sweeps", "",
              "A brute-force bifurcation diagram over omega in [0.5, 2.5] in fixed-start mode: every point from the "
-             "same start, 500 transient and 100 recorded periods at 1024 RK4 steps (run through "
-             "`gearsym.analysis.plane.parameter_plane` with one omega axis until `gearsym/analysis/sweep.py` "
-             "lands).", "", "| run | points | seconds | ms per period | × the floor per period |",
+             "same start, 500 transient and 100 recorded periods at 1024 RK4 steps (through "
+             "`gearsym.analysis.plane.parameter_plane` with one omega axis, each point a fixed-start point of "
+             "`gearsym/analysis/sweep.py`: its samples, motion label and, for a periodic orbit, the exponent from "
+             "its multipliers). A field without time jumps runs up to 64 periods per integrator call.", "", "| run | points | seconds | ms per period | × the floor per period |",
              "| --- | --- | --- | --- | --- |"]
     for d in results["diagram"]:
         per = d["seconds"] / d["periods"] * 1e3

@@ -32,7 +32,7 @@ from gearsym.analysis.progress import progress_bar
 from gearsym.analysis.shooting import forcing_period_of
 from gearsym.compile.system import System
 from gearsym.engine.executor import Executor
-from gearsym.engine.integrate import flow
+from gearsym.engine.integrate import CHUNK_STEPS, flow
 from gearsym.engine.settings import Settings, check_fields
 from gearsym.engine.simulate import periodic_flow
 from gearsym.errors import (AperiodicForcingError, IntegrationError, Interrupted, ParameterError, SettingsError,
@@ -204,15 +204,44 @@ def _check(system: System, param: str, start, stop, step, sweep) -> np.ndarray:
     return values
 
 
+PERIODS_PER_CALL = 64
+"""Forcing periods one integrator call spans in a sweep when the field has no jump in time (fewer calls,
+the same grid); a field with time discontinuities (a jump at phase 0) gets one call per period."""
+
+
+def periods_per_call(system: System, settings: Settings) -> int:
+    """Whole forcing periods per integrator call: 1 when the field jumps at known instants (so a jump at
+    phase 0 is always at a call's ends), else up to :data:`PERIODS_PER_CALL` within :data:`CHUNK_STEPS`."""
+    if system.library.n_time_events:
+        return 1
+    return max(1, min(PERIODS_PER_CALL, CHUNK_STEPS // settings.steps))
+
+
+def _periods(system: System, y, T: float, count: int, settings: Settings, bound: float, *,
+             keep: bool, what: str) -> tuple[np.ndarray, np.ndarray | None]:
+    """The state after ``count`` forcing periods and, if ``keep``, the state at each period's end; the bound
+    checked after each call."""
+    samples = np.empty((count, system.n_state)) if keep else None
+    per = periods_per_call(system, settings)
+    done = 0
+    while done < count:
+        m = min(per, count - done)
+        out = flow(system, y, 0.0, m * T, steps=m * settings.steps, settings=settings, record=keep and m > 1)
+        if keep:
+            samples[done:done + m] = out.samples[settings.steps::settings.steps] if m > 1 else out.y
+        y = out.y
+        done += m
+        size = float(np.max(np.abs(samples[done - m:done]))) if keep else float(np.max(np.abs(y)))
+        if size > bound:
+            raise _Divergent(f"the state reached {size:.3g} {what.format(done=done)}, beyond the bound {bound:g}")
+    return y, samples
+
+
 def _run(system: System, y, T: float, periods: int, settings: Settings, bound: float) -> np.ndarray:
-    """The state after ``periods`` forcing periods, one call per period (from phase 0 to phase 0, so an
-    excitation jump at phase 0 is always at a call's ends), the bound checked after each."""
-    for done in range(1, periods + 1):
-        y = flow(system, y, 0.0, T, steps=settings.steps, settings=settings).y
-        if float(np.max(np.abs(y))) > bound:
-            raise _Divergent(f"the state reached {float(np.max(np.abs(y))):.3g} after {done} periods of the "
-                             f"transient, beyond the bound {bound:g}")
-    return y
+    """The state after ``periods`` forcing periods (see :func:`periods_per_call`), the bound checked after
+    each integrator call."""
+    return _periods(system, y, T, periods, settings, bound, keep=False,
+                    what="after {done} periods of the transient")[0]
 
 
 class _Divergent(Exception):
@@ -220,14 +249,8 @@ class _Divergent(Exception):
 
 
 def _record(system, y, T, count, settings, bound) -> np.ndarray:
-    samples = np.empty((count, system.n_state))
-    for k in range(count):
-        y = flow(system, y, 0.0, T, steps=settings.steps, settings=settings).y
-        if float(np.max(np.abs(y))) > bound:
-            raise _Divergent(f"the state reached {float(np.max(np.abs(y))):.3g} while recording, beyond the "
-                             f"bound {bound:g}")
-        samples[k] = y
-    return samples
+    """The state at the end of each of ``count`` forcing periods (the stroboscopic samples)."""
+    return _periods(system, y, T, count, settings, bound, keep=True, what="while recording ({done} periods)")[1]
 
 
 def _exponent_of_orbit(system, y, n, T, settings) -> float:

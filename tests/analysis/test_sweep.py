@@ -11,6 +11,7 @@ from gearsym.analysis import sweep as sweep_module
 from gearsym.analysis.classify import ClassifySettings
 from gearsym.analysis.shooting import shoot
 from gearsym.analysis.sweep import SweepSettings, bifurcation_diagram, parameter_values
+from gearsym.engine.settings import Settings
 from gearsym.cli.chaos import ModelRef
 from gearsym.engine.executor import Executor
 from gearsym.errors import Interrupted, SettingsError, UnforcedModelError
@@ -198,3 +199,20 @@ def test_a_slow_transient_is_integrated_on_until_its_period_shows():
                                                                                          settle=20000)).points[0]
     assert settled.label == "period-1" and "more periods of transient" in settled.motion.reason
     assert settled.lambda1 == pytest.approx(-0.002, abs=1e-6)    # log|mu| / T = -zeta for x'' + 2 zeta x' + x
+
+
+def test_many_periods_per_call_give_the_states_of_one_call_per_period(monkeypatch):
+    """A field without time jumps runs up to 64 periods per integrator call on the same grid: the transient's
+    end and every stroboscopic sample equal those of one call per period, to rounding."""
+    s = gear("neither_shaft").with_params(omega=0.9)   # a period-2 orbit with contact loss (chaos would amplify rounding)
+    T = s.forcing_period
+    assert sweep_module.periods_per_call(s, Settings()) == 64
+    y0 = np.array([0.5, 0.0])
+    many = sweep_module._record(s, sweep_module._run(s, y0, T, 150, Settings(), 1e6), T, 70, Settings(), 1e6)
+    assert np.max(np.abs(many[2:] - many[:-2])) < 1e-6 and np.max(np.abs(many[1:] - many[:-1])) > 0.1
+    monkeypatch.setattr(sweep_module, "PERIODS_PER_CALL", 1)
+    assert sweep_module.periods_per_call(s, Settings()) == 1
+    one = sweep_module._record(s, sweep_module._run(s, y0, T, 150, Settings(), 1e6), T, 70, Settings(), 1e6)
+    np.testing.assert_allclose(many, one, rtol=0, atol=1e-9)
+    # a field that jumps at phase 0 keeps one call per period
+    assert sweep_module.periods_per_call(gear("micro_segment"), Settings()) == 1
