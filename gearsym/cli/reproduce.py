@@ -28,13 +28,44 @@ def _paper(raw) -> str:
     return raw
 
 
+def _out(raw) -> Path:
+    """``--out``: not empty, not a dangling symbolic link, and a directory that exists or can be made."""
+    if str(raw).strip() == "":
+        raise v.Invalid(f"must name a directory, not {v._shown(raw)}")
+    path = Path(raw)
+    if path.is_symlink() and not path.exists():
+        raise v.Invalid(f"{v._shown(raw)}: is a symbolic link to a path that does not exist")
+    return v.output_directory(raw)
+
+
+def _make_out(out: Path) -> None:
+    """Create ``out`` and the folders the run writes, and write a probe file, before any job runs.
+
+    Raises :class:`~gearsym.errors.UsageError` (exit 2) with one line if the place cannot be written
+    (a read-only file system, a place the permission bits do not describe, ...).
+    """
+    import os
+    import tempfile
+
+    from gearsym.errors import UsageError
+
+    try:
+        for folder in (out / "tables", out / "figures" / "report"):
+            folder.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=out, prefix=".write-probe-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as err:
+        raise UsageError([f"--out {v._shown(str(out))}: cannot write there: {err.strerror or err}"]) from None
+
+
 def add_reproduce(sub) -> None:
     p = sub.add_parser("reproduce", help="redo a seed paper's figures and compare every number its text states")
     v.option(p, "paper", rule=_paper, metavar="PAPER", help="aihara2022 or huang2016")
     v.option(p, "--figure", rule=v.whole(1, 99), default=None, metavar="N",
              help="only the paper's figure N (and the figures it draws from)")
     p.add_argument("--quick", action="store_true", help="the coarse grid (under 10 minutes on 2 cores)")
-    v.option(p, "--out", rule=v.output_directory, default="reproduction-out",
+    v.option(p, "--out", rule=_out, default="reproduction-out",
              help="directory of the tables, figures and reproduction.md (default ./reproduction-out)")
     v.option(p, "--workers", rule=v.whole(1, MAX_WORKERS), default="1",
              help=f"worker processes for independent jobs, 1 to {MAX_WORKERS} (default 1)")
@@ -76,7 +107,7 @@ def run_reproduce(args) -> int:
     from gearsym.reproduce.run import run_paper
 
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    _make_out(out)
     the_paper = paper(args.paper)
     grid = "quick" if args.quick else "full"
     figures = None if args.figure is None else (args.figure,)

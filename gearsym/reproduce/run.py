@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from gearsym.reproduce.framework import Figure, Paper
-from gearsym.reproduce.runner import figure_path, is_done, load, run_job
+from gearsym.reproduce.runner import cache_problem, figure_path, is_done, load, run_job
 
 PAPER_ZETAS = "zetas"
 
@@ -24,6 +24,10 @@ def run_paper(paper: Paper, out: Path, *, grid: str, figures: tuple[int, ...] | 
     out = Path(out)
     jobs = paper.jobs(grid, figures)
     todo = [j for j in jobs.values() if not is_done(out, j)]
+    for job in todo:   # a cached table that is there but cannot be used is said, then computed again
+        problem = cache_problem(out, job)
+        if problem is not None and not problem.endswith("is missing"):
+            progress(f"  {job.id}: the cached result is not used ({problem}); computing it again")
     progress(f"{paper.key}: {len(jobs)} jobs on the {grid} grid, {len(jobs) - len(todo)} cached, "
              f"{len(todo)} to compute on {workers} worker(s)")
     # the slowest kinds first, so the workers finish together

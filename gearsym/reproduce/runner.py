@@ -46,19 +46,58 @@ def figure_path(out: Path, job: Job) -> Path:
 
 
 def is_done(out: Path, job: Job) -> bool:
-    """The job's table, its sidecar (complete) and its figure exist."""
+    """The job's table, sidecar and figure exist, are whole, and belong to this job's recipe.
+
+    The sidecar must parse, be marked complete and carry this job's id and key; the CSV must
+    have the sidecar's columns and row count; the PNG must end with its closing chunk. A table
+    that fails any of these (truncated, edited, copied from another recipe) counts as not done,
+    so it is computed again rather than used.
+    """
+    return cache_problem(out, job) is None
+
+
+PNG_END = b"\x00\x00\x00\x00IEND\xaeB`\x82"
+
+
+def cache_problem(out: Path, job: Job) -> str | None:
+    """Why the cached result of ``job`` in ``out`` cannot be used (``None``: it can)."""
+    import csv
+    import json
+
     from gearsym.io.tables import sidecar_path
 
     table = table_path(out, job)
     side = sidecar_path(table)
-    if not (table.is_file() and side.is_file() and figure_path(out, job).is_file()):
-        return False
-    import json
-
+    figure = figure_path(out, job)
+    for path in (table, side, figure):
+        if not path.is_file():
+            return f"'{path.name}' is missing"
     try:
-        return bool(json.loads(side.read_text(encoding="utf-8")).get("complete"))
-    except (OSError, ValueError):
-        return False
+        meta = json.loads(side.read_text(encoding="utf-8"))
+    except (OSError, ValueError, UnicodeDecodeError):
+        return f"'{side.name}' is not readable JSON"
+    if not isinstance(meta, dict) or meta.get("complete") is not True:
+        return f"'{side.name}' is not marked complete"
+    if meta.get("job") != job.id or meta.get("key") != job.key():
+        return f"'{side.name}' belongs to another recipe"
+    try:
+        with open(table, newline="", encoding="utf-8") as fh:
+            reader = csv.reader(fh)
+            header = next(reader, None)
+            count = sum(1 for _ in reader)
+    except (OSError, ValueError, UnicodeDecodeError, csv.Error):
+        return f"'{table.name}' is not readable CSV"
+    if header != meta.get("columns") or count != meta.get("rows"):
+        return f"'{table.name}' does not have the columns and {meta.get('rows')} rows its sidecar records"
+    try:
+        with open(figure, "rb") as fh:
+            fh.seek(max(0, figure.stat().st_size - len(PNG_END)))
+            tail = fh.read()
+    except OSError:
+        return f"'{figure.name}' is not readable"
+    if tail != PNG_END:
+        return f"'{figure.name}' is not a whole PNG image"
+    return None
 
 
 _SYSTEMS: dict = {}

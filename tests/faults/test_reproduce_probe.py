@@ -1,0 +1,150 @@
+"""Faults of ``gearsym reproduce`` found by using it as a new user would.
+
+A cached table in ``--out`` that is truncated, edited or belongs to another
+recipe must never be used as a result; an ``--out`` that cannot be used is a
+user error (exit 2, one line, no traceback) found before any job runs.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+from gearsym.cli.main import main
+from gearsym.io.tables import sidecar_path, write_table
+from gearsym.reproduce.framework import Job
+from gearsym.reproduce.runner import figure_path, is_done, table_path
+
+JOB = Job("probe_map", "poincare", "neither_shaft", settings=(("points", 5), ("transient", 3)))
+COLUMNS = ["point", "t", "x", "v"]
+ROWS = [[k, float(k), 0.5 * k, -0.25 * k] for k in range(40)]
+
+
+def _cache(out: Path, job: Job = JOB) -> None:
+    """A whole cached result of ``job``: table, sidecar (complete, its id and key) and a real PNG."""
+    from gearsym.plot.figures import plt, save
+
+    table = table_path(out, job)
+    table.parent.mkdir(parents=True)
+    write_table(table, COLUMNS, ROWS, {"job": job.id, "key": job.key(), "complete": True})
+    figure_path(out, job).parent.mkdir(parents=True)
+    fig, ax = plt.subplots(figsize=(1, 1))
+    ax.plot([0, 1], [0, 1])
+    save(fig, figure_path(out, job))
+
+
+def test_a_whole_cached_result_is_used(tmp_path):
+    _cache(tmp_path)
+    assert is_done(tmp_path, JOB)
+
+
+def _truncate_table(out):
+    table = table_path(out, JOB)
+    lines = table.read_text(encoding="utf-8").splitlines(keepends=True)
+    table.write_text("".join(lines[:len(lines) // 2]), encoding="utf-8")
+
+
+def _garbage_table(out):
+    table_path(out, JOB).write_text("a,b\n", encoding="utf-8")
+
+
+def _other_key(out):
+    side = sidecar_path(table_path(out, JOB))
+    meta = json.loads(side.read_text(encoding="utf-8"))
+    side.write_text(json.dumps(meta | {"key": "000000000000"}), encoding="utf-8")
+
+
+def _other_job(out):
+    side = sidecar_path(table_path(out, JOB))
+    meta = json.loads(side.read_text(encoding="utf-8"))
+    side.write_text(json.dumps(meta | {"job": "another_job"}), encoding="utf-8")
+
+
+def _truncate_figure(out):
+    png = figure_path(out, JOB)
+    data = png.read_bytes()
+    png.write_bytes(data[:len(data) // 2])
+
+
+def _complete_as_text(out):
+    side = sidecar_path(table_path(out, JOB))
+    meta = json.loads(side.read_text(encoding="utf-8"))
+    side.write_text(json.dumps(meta | {"complete": "no"}), encoding="utf-8")
+
+
+@pytest.mark.parametrize("damage", [_truncate_table, _garbage_table, _other_key, _other_job, _truncate_figure,
+                                    _complete_as_text])
+def test_a_damaged_or_foreign_cached_result_is_not_used(tmp_path, damage):
+    _cache(tmp_path)
+    damage(tmp_path)
+    assert not is_done(tmp_path, JOB)
+
+
+def test_run_paper_says_that_it_computes_a_damaged_table_again(tmp_path):
+    """The progress names the job whose cached table is refused, and the run record counts it as to compute."""
+    from gearsym.reproduce import paper
+    from gearsym.reproduce.run import run_paper
+
+    the_paper = paper("aihara2022")
+    job = the_paper.jobs("quick", (3,))["neither_bifurcation"]
+    _cache(tmp_path, job)
+    _garbage_table_of = table_path(tmp_path, job)
+    _garbage_table_of.write_text("a,b\n", encoding="utf-8")
+    said = []
+
+    class Stop(Exception):
+        pass
+
+    def progress(line):
+        said.append(line)
+        if line.startswith("aihara2022:"):
+            raise Stop   # stop before the job is computed: only what was said matters here
+
+    with pytest.raises(Stop):
+        run_paper(the_paper, tmp_path, grid="quick", figures=(3,), progress=progress)
+    assert any("neither_bifurcation: the cached result is not used" in s for s in said)
+    assert "1 to compute" in said[-1]
+
+
+def _cli(argv, capsys):
+    code = main(argv)
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+@pytest.mark.skipif(not hasattr(os, "symlink"), reason="symbolic links")
+def test_out_that_is_a_dangling_symlink_is_a_user_error(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    os.symlink(tmp_path / "nowhere", tmp_path / "dangling")
+    code, out, err = _cli(["reproduce", "aihara2022", "--quick", "--figure", "3", "--out", "dangling"], capsys)
+    assert code == 2
+    assert out == ""
+    assert err.strip().splitlines() == ["gearsym: error: --out 'dangling': is a symbolic link to a path that "
+                                        "does not exist"]
+    assert not (tmp_path / "nowhere").exists()
+
+
+def test_empty_out_is_a_user_error(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, out, err = _cli(["reproduce", "aihara2022", "--quick", "--figure", "3", "--out", ""], capsys)
+    assert code == 2
+    assert err.strip().splitlines() == ["gearsym: error: --out must name a directory, not ''"]
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc refuses new folders on Linux only")
+def test_out_where_no_folder_can_be_made_is_a_user_error_before_any_job(tmp_path, capsys, monkeypatch):
+    """Permission bits say nothing of /proc (or a read-only mount): the folder is made before the jobs run."""
+    import gearsym.reproduce.run as run
+
+    monkeypatch.setattr(run, "run_paper", lambda *a, **k: pytest.fail("a job ran"))
+    code, out, err = _cli(["reproduce", "aihara2022", "--quick", "--figure", "3", "--out",
+                           "/proc/gearsym-probe/out"], capsys)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1
+    assert lines[0].startswith("gearsym: error: --out '/proc/gearsym-probe/out': cannot write there: ")
