@@ -96,7 +96,22 @@ def _cross(args) -> list[str]:
 
 
 def _say(line: str) -> None:
-    print(line, file=sys.stderr, flush=True)
+    """One progress line on standard error; if its reader went away (``2>&1 | head``), the run goes on silently.
+
+    The run's results are its files, so a closed progress pipe must neither stop the jobs nor leave the
+    report unwritten; standard error is pointed at the null device and later lines are dropped.
+    """
+    try:
+        print(line, file=sys.stderr, flush=True)
+    except OSError:
+        import os
+
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stderr.fileno())
+            os.close(devnull)
+        except (AttributeError, OSError, ValueError):   # no file descriptor (captured)
+            pass
 
 
 def run_reproduce(args) -> int:

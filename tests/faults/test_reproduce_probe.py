@@ -148,3 +148,33 @@ def test_out_where_no_folder_can_be_made_is_a_user_error_before_any_job(tmp_path
     lines = err.strip().splitlines()
     assert len(lines) == 1
     assert lines[0].startswith("gearsym: error: --out '/proc/gearsym-probe/out': cannot write there: ")
+
+
+class _ClosedPipe:
+    """Standard error whose reader went away: every write fails with EPIPE."""
+
+    def write(self, text):
+        raise BrokenPipeError(32, "Broken pipe")
+
+    def flush(self):
+        raise BrokenPipeError(32, "Broken pipe")
+
+
+def test_a_closed_progress_pipe_neither_stops_the_run_nor_skips_the_report(tmp_path, monkeypatch):
+    """``gearsym reproduce ... 2>&1 | head -1``: the jobs after the reader left still run and the report is written."""
+    import gearsym.reproduce.run as run
+
+    calls = []
+
+    def fake_run_paper(paper, out, *, grid, figures, workers, progress):
+        for k in range(3):
+            progress(f"  done job{k}")
+            calls.append(k)
+        return {}
+
+    monkeypatch.setattr(run, "run_paper", fake_run_paper)
+    monkeypatch.setattr(sys, "stderr", _ClosedPipe())
+    code = main(["reproduce", "aihara2022", "--quick", "--figure", "3", "--out", str(tmp_path / "o")])
+    assert code == 0
+    assert calls == [0, 1, 2]
+    assert (tmp_path / "o" / "reproduction.md").is_file()
