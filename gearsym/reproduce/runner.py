@@ -48,7 +48,8 @@ def figure_path(out: Path, job: Job) -> Path:
 def is_done(out: Path, job: Job) -> bool:
     """The job's table, sidecar and figure exist, are whole, and belong to this job's recipe.
 
-    The sidecar must parse, be marked complete and carry this job's id and key; the CSV must
+    The sidecar must parse, be marked complete and carry this job's id and key and the model hash of
+    the model as it derives now (a changed model file or default convention option); the CSV must
     have the sidecar's columns and row count; the PNG must end with its closing chunk. A table
     that fails any of these (truncated, edited, copied from another recipe) counts as not done,
     so it is computed again rather than used.
@@ -81,6 +82,12 @@ def cache_problem(out: Path, job: Job) -> str | None:
     if meta.get("job") != job.id or meta.get("key") != job.key():
         return f"'{side.name}' belongs to another recipe"
     try:
+        now = model_of(job).model_hash
+    except Exception as err:   # noqa: BLE001 - a model that no longer derives: the job must run (and say why)
+        return f"the model '{job.model}' does not derive now ({type(err).__name__})"
+    if meta.get("hash") != now:   # the model file or a default convention option changed since
+        return f"it was computed from another version of '{job.model}' (model hash {meta.get('hash')}, now {now})"
+    try:
         with open(table, newline="", encoding="utf-8") as fh:
             reader = csv.reader(fh)
             header = next(reader, None)
@@ -101,15 +108,24 @@ def cache_problem(out: Path, job: Job) -> str | None:
 
 
 _SYSTEMS: dict = {}
+_MODELS: dict = {}
+
+
+def model_of(job: Job):
+    """The derived model of the job (once per process, model and options)."""
+    from gearsym.derive.pipeline import derive
+
+    key = (job.model, job.options)
+    if key not in _MODELS:
+        _MODELS[key] = derive(job.model, options=dict(job.options) or None)
+    return _MODELS[key]
 
 
 def system_of(job: Job):
     """The compiled system of the job (derived once per process and options), its parameters set."""
-    from gearsym.derive.pipeline import derive
-
     key = (job.model, job.options)
     if key not in _SYSTEMS:
-        model = derive(job.model, options=dict(job.options) or None)
+        model = model_of(job)
         _SYSTEMS[key] = (model, model.compile(backend="c"))
     model, system = _SYSTEMS[key]
     return model, system.with_params(**dict(job.params))

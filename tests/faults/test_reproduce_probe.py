@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pytest
 
+import gearsym
+
 from gearsym.cli.main import main
 from gearsym.io.tables import sidecar_path, write_table
 from gearsym.reproduce.framework import Job
@@ -30,7 +32,8 @@ def _cache(out: Path, job: Job = JOB) -> None:
 
     table = table_path(out, job)
     table.parent.mkdir(parents=True)
-    write_table(table, COLUMNS, ROWS, {"job": job.id, "key": job.key(), "complete": True})
+    write_table(table, COLUMNS, ROWS, {"job": job.id, "key": job.key(), "complete": True,
+                                       "hash": gearsym.derive(job.model).model_hash})
     figure_path(out, job).parent.mkdir(parents=True)
     fig, ax = plt.subplots(figsize=(1, 1))
     ax.plot([0, 1], [0, 1])
@@ -64,6 +67,13 @@ def _other_job(out):
     side.write_text(json.dumps(meta | {"job": "another_job"}), encoding="utf-8")
 
 
+def _other_model_hash(out):
+    """As if the model file or a default convention option changed after the table was computed."""
+    side = sidecar_path(table_path(out, JOB))
+    meta = json.loads(side.read_text(encoding="utf-8"))
+    side.write_text(json.dumps(meta | {"hash": "0" * 16}), encoding="utf-8")
+
+
 def _truncate_figure(out):
     png = figure_path(out, JOB)
     data = png.read_bytes()
@@ -76,7 +86,8 @@ def _complete_as_text(out):
     side.write_text(json.dumps(meta | {"complete": "no"}), encoding="utf-8")
 
 
-@pytest.mark.parametrize("damage", [_truncate_table, _garbage_table, _other_key, _other_job, _truncate_figure,
+@pytest.mark.parametrize("damage", [_truncate_table, _garbage_table, _other_key, _other_job, _other_model_hash,
+                                    _truncate_figure,
                                     _complete_as_text])
 def test_a_damaged_or_foreign_cached_result_is_not_used(tmp_path, damage):
     _cache(tmp_path)
