@@ -137,11 +137,26 @@ no parameter is tuned per figure unless the figure's text says so.
 """
 
 
+def header_for(path: Path) -> str:
+    """:data:`HEADER` with its links to the other docs pages kept only where they resolve.
+
+    A report outside ``docs/`` (``--out DIR/reproduction.md``) names the pages as ``docs/...`` text
+    instead of links that would be broken next to it.
+    """
+    import re
+
+    def fix(m):
+        target = Path(path).parent / m.group(2)
+        return m.group(0) if target.is_file() else f"`docs/{m.group(2)}`"
+
+    return re.sub(r"\[([^\]]+)\]\(([^)#]+)(#[^)]*)?\)", fix, HEADER)
+
+
 def write_report(papers, out: Path, path: Path, *, figures_dir: Path, header_note: str = "") -> Path:
     """Write the report of every paper that ran into ``out`` to ``path``; figures go to ``figures_dir``."""
     from gearsym.io.atomic import write_text
 
-    lines = [HEADER]
+    lines = [header_for(path)]
     if header_note:
         lines += [header_note, ""]
     for paper in papers:

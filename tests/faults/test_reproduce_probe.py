@@ -189,3 +189,31 @@ def test_a_closed_progress_pipe_neither_stops_the_run_nor_skips_the_report(tmp_p
     assert code == 0
     assert calls == [0, 1, 2]
     assert (tmp_path / "o" / "reproduction.md").is_file()
+
+
+def test_the_report_in_out_has_no_links_that_do_not_resolve(tmp_path):
+    """``DIR/reproduction.md`` sits outside docs/: every relative link in it must point at a file there."""
+    import re
+
+    from gearsym.reproduce import PAPER_KEYS, paper
+    from gearsym.reproduce.report import write_report
+
+    report = write_report([paper(k) for k in PAPER_KEYS], tmp_path, tmp_path / "reproduction.md",
+                          figures_dir=tmp_path / "figures" / "report")
+    text = report.read_text(encoding="utf-8")
+    targets = re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", text)
+    assert [t for t in targets if not (tmp_path / t).is_file()] == []
+    assert "`docs/cli.md`" in text
+
+
+def test_the_report_in_docs_keeps_its_links(tmp_path):
+    from gearsym.reproduce import PAPER_KEYS, paper
+    from gearsym.reproduce.report import write_report
+
+    for page in ("cli.md", "models.md"):
+        (tmp_path / page).write_text("# page\n", encoding="utf-8")
+    report = write_report([paper(k) for k in PAPER_KEYS], tmp_path / "out", tmp_path / "reproduction.md",
+                          figures_dir=tmp_path / "figures")
+    text = report.read_text(encoding="utf-8")
+    assert "[cli.md](cli.md)" in text
+    assert "[models.md](models.md#why-the-built-in-defaults-are-what-they-are)" in text
