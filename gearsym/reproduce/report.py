@@ -52,7 +52,7 @@ def paper_section(paper: Paper, out: Path, *, figures_dir: Path, link_base: Path
     results = results_of(paper, out, grid)
     lines = [f"## {paper.citation}", "", paper.summary, "",
              f"**Grid:** `{grid}`. **Measured time:** {record['seconds'] / 60:.1f} minutes of computation on "
-             f"{record['workers']} worker(s), summed over the runs of this grid that computed its jobs (a job shared with "
+             f"{_workers(record)} worker(s), summed over the runs of this grid that computed its jobs (a job shared with "
              f"the other grid and already cached there is not counted again). "
              f"{'All jobs complete.' if record['complete'] else '**Not all jobs ran**: rows that need them say ' + chr(34) + 'not computed' + chr(34) + '.'}",
              "", f"**Convention options:** {paper.conventions}", "",
@@ -109,6 +109,12 @@ def paper_section(paper: Paper, out: Path, *, figures_dir: Path, link_base: Path
     if study.is_file():
         lines += [study.read_text(encoding="utf-8"), ""]
     return lines
+
+
+def _workers(record: dict) -> str:
+    """The worker counts of the runs whose time is summed: ``2``, or ``1 and 2`` if they differed."""
+    runs = record.get("workers_runs") or [record["workers"]]
+    return " and ".join(str(n) for n in runs) if len(runs) > 1 else str(runs[0])
 
 
 def _numeric(text: str) -> bool:

@@ -45,8 +45,12 @@ def run_paper(paper: Paper, out: Path, *, grid: str, figures: tuple[int, ...] | 
     finally:
         elapsed = time.perf_counter() - started
         same = previous.get("grid") == grid
-        used = workers if done or not same else max(workers, previous.get("workers", workers))
-        record = {"paper": paper.key, "grid": grid, "workers": used, "jobs": len(jobs),
+        # the worker counts of every run of this grid that computed jobs: their seconds are summed
+        runs = set(previous.get("workers_runs") or [previous["workers"]]) if same and "workers" in previous else set()
+        if done or not runs:
+            runs.add(workers)
+        record = {"paper": paper.key, "grid": grid, "workers": max(runs), "workers_runs": sorted(runs),
+                  "jobs": len(jobs),
                   "computed": done, "seconds": spent + elapsed,
                   "complete": all(is_done(out, j) for j in paper.jobs(grid).values()),
                   "figures": sorted({f.number for f in paper.figures} if figures is None else figures)}

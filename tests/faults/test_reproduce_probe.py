@@ -217,3 +217,31 @@ def test_the_report_in_docs_keeps_its_links(tmp_path):
     text = report.read_text(encoding="utf-8")
     assert "[cli.md](cli.md)" in text
     assert "[models.md](models.md#why-the-built-in-defaults-are-what-they-are)" in text
+
+
+def test_the_measured_time_names_every_worker_count_it_sums(tmp_path, monkeypatch):
+    """A run on 2 workers, then one on 1 worker: the summed time is not "on 1 worker(s)"."""
+    import gearsym.engine.executor as executor
+    from gearsym.reproduce import paper
+    from gearsym.reproduce.report import paper_section
+    from gearsym.reproduce.run import run_paper
+
+    class OneJob:
+        """Reports the first job done without computing it (only the run record matters here)."""
+
+        def __init__(self, *, workers):
+            pass
+
+        def map(self, fn, tasks):
+            yield tasks[0][0].id
+
+    monkeypatch.setattr(executor, "Executor", OneJob)
+    the_paper = paper("aihara2022")
+    record = tmp_path / "aihara2022-run.json"
+    record.write_text(json.dumps({"paper": "aihara2022", "grid": "quick", "workers": 2, "jobs": 14,
+                                  "computed": 13, "seconds": 600.0, "complete": False}), encoding="utf-8")
+    got = run_paper(the_paper, tmp_path, grid="quick", figures=(3,), workers=1, progress=lambda line: None)
+    assert got["workers_runs"] == [1, 2]
+    assert got["seconds"] >= 600.0
+    text = "\n".join(paper_section(the_paper, tmp_path, figures_dir=tmp_path / "f", link_base=tmp_path))
+    assert "of computation on 1 and 2 worker(s)" in text
