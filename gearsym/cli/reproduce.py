@@ -20,6 +20,15 @@ DOC_PAGE = Path("docs/reproduction.md")
 DOC_FIGURES = Path("docs/figures/reproduction")
 
 
+def _in_repository() -> bool:
+    """Whether the current folder is the root of the gearsym repository (its pyproject.toml names gearsym)."""
+    try:
+        text = Path("pyproject.toml").read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        return False
+    return 'name = "gearsym"' in text and Path("gearsym", "reproduce").is_dir()
+
+
 def _paper(raw) -> str:
     from gearsym.reproduce import PAPER_KEYS
 
@@ -85,7 +94,10 @@ def _cross(args) -> list[str]:
     numbers = [f.number for f in paper(args.paper).figures]
     if args.figure is not None and args.figure not in numbers:
         problems.append(f"--figure {args.figure}: {args.paper} has figures {', '.join(map(str, numbers))}")
-    if args.doc:
+    if args.doc and not _in_repository():
+        problems.append("--doc writes gearsym's own docs/reproduction.md: run it from the root of the gearsym "
+                        "repository (the folder with its pyproject.toml), not from here")
+    elif args.doc:
         problems += [f"--doc: '{DOC_PAGE}' {q}" for q in paths.file_problems(DOC_PAGE, suffixes=paths.MARKDOWN)]
         problems += [f"--doc: '{DOC_FIGURES}' {q}" for q in paths.directory_problems(DOC_FIGURES)]
     report = Path(args.out) / "reproduction.md"

@@ -245,3 +245,14 @@ def test_the_measured_time_names_every_worker_count_it_sums(tmp_path, monkeypatc
     assert got["seconds"] >= 600.0
     text = "\n".join(paper_section(the_paper, tmp_path, figures_dir=tmp_path / "f", link_base=tmp_path))
     assert "of computation on 1 and 2 worker(s)" in text
+
+
+def test_doc_refuses_a_folder_that_is_not_the_gearsym_repository(tmp_path, monkeypatch, capsys):
+    from gearsym.cli.main import main
+
+    (tmp_path / "docs" / "figures" / "reproduction").mkdir(parents=True)   # another project with a docs/ folder
+    monkeypatch.chdir(tmp_path)
+    assert main(["reproduce", "aihara2022", "--figure", "2", "--doc", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "run it from the root of the gearsym repository" in err and "Traceback" not in err
+    assert not (tmp_path / "docs" / "reproduction.md").exists()
