@@ -266,17 +266,24 @@ def _seeds_of(system: System, xname: str, lo: float, hi: float, yname: str, yv: 
     return seeds
 
 
-def _corrected_x(system: System, seed: Seed, names: tuple[str, str], settings: Settings) -> float:
-    """The seed's ``x`` corrected onto its own locus at its ``y`` (a resonance curve locates a bifurcation
-    less tightly than the locus equations do); the seed's own ``x`` when the correction fails."""
+def _corrected(system: System, kind: str, multiple: int, names: tuple[str, str], start: tuple[float, float],
+               state, settings: Settings) -> float | None:
+    """The ``x`` of the locus point corrected from ``start`` at its ``y``, or ``None`` when the correction fails."""
     try:
-        P = locus_point(system, kind=seed.kind, x=names[0], y=names[1], start=(seed.x, seed.y), state=seed.state,
-                        multiple=seed.multiple, settings=settings)
+        P = locus_point(system, kind=kind, x=names[0], y=names[1], start=start, state=state, multiple=multiple,
+                        settings=settings)
     except Interrupted:
         raise
     except GearsymError:
-        return seed.x
-    return float(P.x) if abs(P.x - seed.x) <= 0.01 * (1 + abs(seed.x)) else seed.x
+        return None
+    return float(P.x)
+
+
+def _corrected_x(system: System, seed: Seed, names: tuple[str, str], settings: Settings) -> float:
+    """The seed's ``x`` corrected onto its own locus at its ``y`` (a resonance curve locates a bifurcation
+    less tightly than the locus equations do); the seed's own ``x`` when the correction fails."""
+    x = _corrected(system, seed.kind, seed.multiple, names, (seed.x, seed.y), seed.state, settings)
+    return x if x is not None and abs(x - seed.x) <= 0.01 * (1 + abs(seed.x)) else seed.x
 
 
 def _on(system: System, L: ChartLocus, names: tuple[str, str], seed: Seed, settings: Settings, tol: float,
@@ -286,7 +293,6 @@ def _on(system: System, L: ChartLocus, names: tuple[str, str], seed: Seed, setti
     if L.kind != seed.kind or L.multiple != seed.multiple:
         return False
     sx = seed.x if seed_x is None else seed_x
-    xname, yname = names
     for a, b in zip(L.points, L.points[1:]):
         if (a.y - seed.y) * (b.y - seed.y) > 0 or a.y == b.y:
             continue
@@ -294,14 +300,9 @@ def _on(system: System, L: ChartLocus, names: tuple[str, str], seed: Seed, setti
         guess = a.x + w * (b.x - a.x)
         if abs(guess - sx) > 0.05 * (1 + abs(sx)):
             continue
-        try:
-            P = locus_point(system, kind=L.kind, x=xname, y=yname, start=(guess, seed.y),
-                            state=a.state + w * (b.state - a.state), multiple=L.multiple, settings=settings)
-        except Interrupted:
-            raise
-        except GearsymError:
-            continue
-        if abs(P.x - sx) <= tol * (1 + abs(sx)):
+        x = _corrected(system, L.kind, L.multiple, names, (guess, seed.y), a.state + w * (b.state - a.state),
+                       settings)
+        if x is not None and abs(x - sx) <= tol * (1 + abs(sx)):
             return True
     return False
 

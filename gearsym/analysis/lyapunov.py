@@ -92,10 +92,8 @@ class LyapunovSettings:
         values = {f.name: getattr(self, f.name) for f in fields(self)}
         check_fields(problems, values, {"duration": ("positive",), "interval": ("positive",),
                                         "spectrum": ("flag",), "blocks": ("whole", 2, 10**6),
-                                        "separation": ("positive", 1e-2), "progress": ("flag",)})
-        t = self.transient
-        if isinstance(t, bool) or not isinstance(t, (int, float)) or not 0 <= t < math.inf:
-            problems.append(f"transient must be a finite number >= 0, not {t!r}")
+                                        "separation": ("positive", 1e-2), "progress": ("flag",),
+                                        "transient": ("nonnegative",)})
         if self.method not in METHODS:
             problems.append(f"method = {self.method!r} is not one of {', '.join(METHODS)}")
         if self.method == "two-trajectory" and self.spectrum is True:

@@ -184,10 +184,7 @@ class PoincareSettings:
         problems: list[str] = []
         check_fields(problems, {f.name: getattr(self, f.name) for f in fields(self)}, {
             "points": ("whole", 1, 10**7), "lyapunov": ("flag",), "interval": ("positive",),
-            "max_duration": ("positive",), "progress": ("flag",)})
-        t = self.transient
-        if isinstance(t, bool) or not isinstance(t, (int, float)) or not 0 <= t < math.inf:
-            problems.append(f"transient must be a finite number >= 0, not {t!r}")
+            "max_duration": ("positive",), "progress": ("flag",), "transient": ("nonnegative",)})
         if problems:
             raise SettingsError(problems)
 

@@ -12,7 +12,6 @@ or in cycles per unit of model time for an autonomous model.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -91,10 +90,7 @@ class TimeSeriesSettings:
     def __post_init__(self) -> None:
         problems: list[str] = []
         check_fields(problems, {f.name: getattr(self, f.name) for f in fields(self)}, {
-            "duration": ("positive",), "samples_per_period": ("whole", 2, 2**20)})
-        t = self.transient
-        if isinstance(t, bool) or not isinstance(t, (int, float)) or not 0 <= t < math.inf:
-            problems.append(f"transient must be a finite number >= 0, not {t!r}")
+            "duration": ("positive",), "samples_per_period": ("whole", 2, 2**20), "transient": ("nonnegative",)})
         if not problems and self.duration * self.samples_per_period > 2**26:
             problems.append(f"duration * samples_per_period = {self.duration * self.samples_per_period:g} samples, "
                             f"more than {2**26}")

@@ -109,8 +109,14 @@ class Settings:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
+def _nonnegative(problems: list[str], name: str, value) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value < math.inf:
+        problems.append(f"{name} must be a finite number >= 0, not {value!r}")
+
+
 def check_fields(problems: list[str], values: dict, spec: dict) -> None:
-    """Check ``values`` against ``spec`` (name -> ``("whole", lo, hi)``, ``("positive", below)``, ``("flag",)``).
+    """Check ``values`` against ``spec`` (name -> ``("whole", lo, hi)``, ``("positive", below)``,
+    ``("nonnegative",)`` (a finite number >= 0), ``("flag",)``).
 
     Shared by the analyses' settings, so every settings value is validated the same way.
     """
@@ -120,6 +126,8 @@ def check_fields(problems: list[str], values: dict, spec: dict) -> None:
             _whole(problems, name, values[name], *args)
         elif kind == "positive":
             _positive(problems, name, values[name], below=args[0] if args else math.inf)
+        elif kind == "nonnegative":
+            _nonnegative(problems, name, values[name])
         elif kind == "flag":
             _flag(problems, name, values[name])
         else:  # pragma: no cover - a programming error in a spec

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -14,10 +13,8 @@ import numpy as np  # noqa: E402
 from matplotlib.colors import BoundaryNorm, ListedColormap  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
-from gearsym.errors import OutputError  # noqa: E402
-from gearsym.io.atomic import write_bytes  # noqa: E402
+from gearsym.plot.figures import figure_format, save  # noqa: E402
 
-FORMATS = ("png", "svg", "pdf")
 APERIODIC = ("quasi-periodic", "chaotic", "unresolved")
 QUANTITY_LABELS = {"period": "period (forcing periods)", "lambda1": "largest Lyapunov exponent λ1"}
 
@@ -39,9 +36,7 @@ def plot_plane(xs: Sequence[float], ys: Sequence[float], values: np.ndarray, lab
     computed).
     """
     path = Path(path)
-    fmt = path.suffix.lower().lstrip(".")
-    if fmt not in FORMATS:
-        raise OutputError(f"'{path}': a figure must end in .png, .svg or .pdf")
+    figure_format(path)   # before drawing: a bad suffix costs nothing
     values = np.asarray(values, dtype=float)
     extent = _extent(xs, ys)
     fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.6), dpi=130)
@@ -68,12 +63,7 @@ def plot_plane(xs: Sequence[float], ys: Sequence[float], values: np.ndarray, lab
     if title:
         fig.suptitle(title.replace("$", r"\$"), fontsize=10)  # a model title is text, never mathtext
     fig.tight_layout()
-    buffer = io.BytesIO()
-    try:
-        fig.savefig(buffer, format=fmt)
-    finally:
-        plt.close(fig)
-    return write_bytes(path, buffer.getvalue())
+    return save(fig, path)
 
 
 def _extent(xs: Sequence[float], ys: Sequence[float]) -> tuple[float, float, float, float]:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -11,14 +10,12 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from gearsym.errors import OutputError  # noqa: E402
-from gearsym.io.atomic import write_bytes  # noqa: E402
+from gearsym.plot.figures import figure_format, save  # noqa: E402
 
 if TYPE_CHECKING:  # pragma: no cover
     from gearsym.analysis.continuation import Branch
 
 STYLES = {1: "-", 2: "--", 4: ":", 8: "-."}
-FORMATS = ("png", "svg", "pdf")
 
 
 def stability_runs(points) -> list[tuple[str, list]]:
@@ -51,9 +48,7 @@ def plot_resonance(branches: list[Branch], path: str | Path, *, param: str = "om
     failed write.
     """
     path = Path(path)
-    fmt = path.suffix.lower().lstrip(".")
-    if fmt not in FORMATS:
-        raise OutputError(f"'{path}': a figure must end in .png, .svg or .pdf")
+    figure_format(path)   # before drawing: a bad suffix costs nothing
     fig, ax = plt.subplots(figsize=(7, 4.5), dpi=130)
     for br in branches:
         pts = br.points
@@ -82,9 +77,4 @@ def plot_resonance(branches: list[Branch], path: str | Path, *, param: str = "om
         ax.set_title(title.replace("$", r"\$"), fontsize=10)  # a model title is text, never mathtext
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    buffer = io.BytesIO()
-    try:
-        fig.savefig(buffer, format=fmt)
-    finally:
-        plt.close(fig)
-    return write_bytes(path, buffer.getvalue())
+    return save(fig, path)
