@@ -39,7 +39,7 @@ from gearsym.analysis.sweep import SweepSettings, sweep_point
 from gearsym.compile.system import System
 from gearsym.engine.executor import Executor
 from gearsym.engine.integrate import flow, steps_for
-from gearsym.engine.settings import Settings, check_fields
+from gearsym.engine.settings import Settings, check_fields, check_types
 from gearsym.errors import IntegrationError, Interrupted, ParameterError, SettingsError
 
 MAX_CELLS = 1_000_000
@@ -378,12 +378,8 @@ def basins(system: System, *, grid: Sequence, y0=None, settings: Settings = Sett
         raise SettingsError(f"the system must be a compiled gearsym System, not {system!r}")
     forcing_period_of(system)
     problems: list[str] = []
-    for name, value, kind in (("settings", settings, Settings), ("bs", bs, BasinSettings),
-                              ("cs", cs, ClassifySettings)):
-        if not isinstance(value, kind):
-            problems.append(f"{name} must be a {kind.__name__} value, not {value!r}")
-    if executor is not None and not isinstance(executor, Executor):
-        problems.append(f"executor must be an Executor value, not {executor!r}")
+    check_types(problems, [("settings", settings, Settings), ("bs", bs, BasinSettings),
+                           ("cs", cs, ClassifySettings), ("executor", executor, (Executor, None))])
     if on_cell is not None and not callable(on_cell):
         problems.append(f"on_cell must be a function of (cell number, outcome), not {on_cell!r}")
     x = y = None

@@ -46,7 +46,7 @@ from gearsym.analysis.loci import KINDS, LocusPoint, LocusSettings, continue_loc
 from gearsym.analysis.plane import Axis, check_plane
 from gearsym.compile.system import System
 from gearsym.engine.executor import Executor
-from gearsym.engine.settings import Settings, check_fields
+from gearsym.engine.settings import Settings, check_fields, check_types
 from gearsym.errors import GearsymError, Interrupted, ParameterError, SettingsError
 
 MAX_RESOLUTION = 2000
@@ -429,13 +429,10 @@ def stability_chart(system: System, *, x: tuple[str, float, float], y: tuple[str
     """
     if not isinstance(system, System):
         raise SettingsError(f"the system must be a compiled gearsym System, not {system!r}")
-    problems = []
-    for name, value, kind in (("settings", settings, Settings), ("chart", chart, ChartSettings),
-                              ("locus", locus, LocusSettings), ("cs", cs, ClassifySettings)):
-        if not isinstance(value, kind):
-            problems.append(f"{name} must be a {kind.__name__} value, not {value!r}")
-    if executor is not None and not isinstance(executor, Executor):
-        problems.append(f"executor must be an Executor value, not {executor!r}")
+    problems: list[str] = []
+    check_types(problems, [("settings", settings, Settings), ("chart", chart, ChartSettings),
+                           ("locus", locus, LocusSettings), ("cs", cs, ClassifySettings),
+                           ("executor", executor, (Executor, None))])
     if log is not None and not callable(log):
         problems.append(f"log must be a function of one line of text, not {log!r}")
     if isinstance(loci, str):

@@ -114,6 +114,25 @@ def _nonnegative(problems: list[str], name: str, value) -> None:
         problems.append(f"{name} must be a finite number >= 0, not {value!r}")
 
 
+def check_types(problems: list[str], values) -> None:
+    """Append a problem for each ``(name, value, kind)`` whose value is not a ``kind``; a ``kind`` given as
+    ``(kind, None)`` also allows ``None``. Shared by the analyses' keyword checks.
+
+    Examples
+    --------
+    >>> problems = []
+    >>> check_types(problems, [("settings", "fast", Settings), ("executor", None, (Settings, None))])
+    >>> problems
+    ["settings must be a Settings value, not 'fast'"]
+    """
+    for name, value, kind in values:
+        optional = isinstance(kind, tuple)
+        kind = kind[0] if optional else kind
+        if not (isinstance(value, kind) or (optional and value is None)):
+            article = "an" if kind.__name__[0] in "AEIOU" else "a"
+            problems.append(f"{name} must be {article} {kind.__name__} value, not {value!r}")
+
+
 def check_fields(problems: list[str], values: dict, spec: dict) -> None:
     """Check ``values`` against ``spec`` (name -> ``("whole", lo, hi)``, ``("positive", below)``,
     ``("nonnegative",)`` (a finite number >= 0), ``("flag",)``).
