@@ -110,9 +110,24 @@ def _context(k: Kernel, printer) -> dict:
         "switching_grad": stmts(k.switching_grad),
         "switching_dy": [(i, j, printer(e)) for i, j, e in k.switching_dy],
         "switching_dt": [printer(e) for e in k.switching_dt],
+        "switching_rates": [_rate(k, i, printer) for i in range(len(k.switching_dt))],
         "period": printer(k.period) if k.period is not None else "0.0",
         "events": [(printer(r), printer(o)) for r, o in k.events],
     }
+
+
+def _rate(k, i: int, printer) -> str:
+    """The rate of surface ``i`` along a field ``_f``: ``dh/dt + sum_j dh/dy_j _f[j]``, the nonzero terms in order."""
+    code = "" if k.switching_dt[i] == 0 else printer(k.switching_dt[i])
+    for row, j, e in k.switching_dy:
+        if row != i:
+            continue
+        if e == -1:
+            code += f" - _f[{j}]" if code else f"-_f[{j}]"
+        else:
+            term = f"_f[{j}]" if e == 1 else f"({printer(e)})*_f[{j}]"
+            code += f" + {term}" if code else term
+    return code or "0.0"
 
 
 NOTE_LIMIT = 240

@@ -10,5 +10,5 @@ is then rebuilt instead of being called with the wrong arguments.
 
 from __future__ import annotations
 
-ABI_VERSION: int = 3
+ABI_VERSION: int = 4
 """The ABI version this gearsym expects from a model table."""

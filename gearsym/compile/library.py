@@ -62,8 +62,8 @@ class ModelTable(ctypes.Structure):
         ("switching", ctypes.CFUNCTYPE(None, ctypes.c_double, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P)),
         ("switching_jac", ctypes.CFUNCTYPE(None, ctypes.c_double, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P,
                                            _DOUBLE_P)),
-        ("surfaces", ctypes.CFUNCTYPE(None, ctypes.c_double, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P,
-                                      _DOUBLE_P)),
+        ("rates", ctypes.CFUNCTYPE(None, ctypes.c_double, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P,
+                                   _DOUBLE_P)),
         ("period", ctypes.CFUNCTYPE(ctypes.c_double, _DOUBLE_P)),
         ("time_events", ctypes.CFUNCTYPE(None, _DOUBLE_P, _DOUBLE_P)),
     ]

@@ -22,9 +22,9 @@ NAMES = {OK: "ok", DIVERGED: "diverged", NO_MEMORY: "no memory", UNDERFLOW: "ste
          SLIDING: "sliding", CHATTER: "chattering", STALLED: "stalled", BAD_ARGUMENTS: "bad arguments"}
 
 # opt[] and info[] of the C integrators
-OPT_MODE, OPT_SALTATION, OPT_RTOL, OPT_ATOL, OPT_EVENTS_PER_STEP, OPT_GRAZING, N_OPT = range(7)
-(INFO_STATUS, INFO_EVENTS, INFO_EVALS, INFO_STEPS, INFO_SURFACE, INFO_TIME, INFO_GRAZING, INFO_LOGGED,
- N_INFO) = range(9)
+OPT_MODE, OPT_SALTATION, OPT_RTOL, OPT_ATOL, OPT_EVENTS_PER_STEP, OPT_GRAZING, OPT_PLAIN, N_OPT = range(8)
+(INFO_STATUS, INFO_EVENTS, INFO_EVALS, INFO_STEPS, INFO_SURFACE, INFO_TIME, INFO_GRAZING, INFO_LOGGED, INFO_GLIDED,
+ N_INFO) = range(10)
 
 
 def raise_for(status: int, *, t1: float, time: float, surface: int, state, surfaces: tuple[str, ...],

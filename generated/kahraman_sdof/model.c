@@ -14,7 +14,7 @@
  *                                     (side[k] = +1 or -1; NULL: read from the state)
  *   switching(t, y, p, ex, h)         the switching functions
  *   switching_jac(t, y, p, ex, dhdy, dhdt)  dh/dy (row-major) and the total dh/dt
- *   surfaces(t, y, p, ex, h, dhdy, dhdt)    both of the above in one call
+ *   rates(t, y, p, ex, f, h, r)       h and its rate r = dh/dt + dh/dy f along the field f
  * (ex: the excitations at t, precomputed; NULL: computed here)
  *   period(p)                         forcing period, or 0 for an autonomous system
  *   time_events(p, out)               pairs (rate, offset): instants rate*t = offset + 2 pi k
@@ -45,7 +45,7 @@
 #ifndef GEARSYM_MODEL_H
 #define GEARSYM_MODEL_H
 
-#define GS_ABI_VERSION 3
+#define GS_ABI_VERSION 4
 
 typedef struct gs_model {
     int abi_version;                 /* GS_ABI_VERSION of the generator */
@@ -64,9 +64,9 @@ typedef struct gs_model {
     void (*switching)(double t, const double *y, const double *p, const double *ex, double *h);
     /* dh/dy (row-major, n_switching x n_state) and the total dh/dt */
     void (*switching_jac)(double t, const double *y, const double *p, const double *ex, double *dhdy, double *dhdt);
-    /* h, dh/dy and dh/dt in one call */
-    void (*surfaces)(double t, const double *y, const double *p, const double *ex, double *h, double *dhdy,
-                     double *dhdt);
+    /* h and its rate r = dh/dt + dh/dy f along a field f (the integrators' check after every step) */
+    void (*rates)(double t, const double *y, const double *p, const double *ex, const double *f, double *h,
+                  double *r);
     /* the forcing period, or 0 for an autonomous model */
     double (*period)(const double *p);
     /* pairs (rate, offset): the known time discontinuities at rate*t = offset + 2 pi k */
@@ -81,6 +81,10 @@ typedef struct gs_model {
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
 #endif
+
+/* the model's sizes, for the integrators compiled in one unit with this file (templates/c/unit.c) */
+#define GS_N_STATE 2
+#define GS_N_SWITCHING 2
 
 /* GS_HOT_FN: how the functions called in the integrators' step loop are declared; templates/c/unit.c,
  * which compiles this file together with the integrators, makes them inline there. */
@@ -216,14 +220,16 @@ GS_HOT_FN void gs_switching_jac(double t, const double *_y, const double *_p, co
     (void)_y; (void)_dhdt; (void)_ex;
 }
 
-/* surfaces: h, dh/dy and dh/dt together (one call per integration step) */
-GS_HOT_FN void gs_surfaces(double t, const double *_y, const double *_p, const double *_ex, double *_h, double *_dhdy,
-                        double *_dhdt)
+/* rates: h and its rate r = dh/dt + dh/dy f along the field f (once per integration step) */
+GS_HOT_FN void gs_rates(double t, const double *_y, const double *_p, const double *_ex, const double *_f, double *_h,
+                     double *_r)
 {
     double _exb[4];
     if (!_ex) { gs_excite(t, _p, _exb); _ex = _exb; }
     gs_switching(t, _y, _p, _ex, _h);
-    gs_switching_jac(t, _y, _p, _ex, _dhdy, _dhdt);
+    _r[0] = _f[0];
+    _r[1] = _f[0];
+    (void)_y; (void)_f; (void)_r; (void)_ex;
 }
 
 static double gs_period(const double *_p)
@@ -244,7 +250,7 @@ static const gs_model model_table = {
     "kahraman_sdof",
     "bb780f2566566f3d",
     "{\"state\": [\"u_m\", \"u_m_d\"], \"param\": [\"omega\", \"zeta\", \"ka1\", \"ka2\", \"ka3\", \"F1\", \"phi_e1\", \"F2\", \"phi_e2\", \"F3\", \"phi_e3\", \"Fm\"], \"derived\": [], \"switching\": [\"h_m_drive\", \"h_m_back\"]}",
-    gs_prepare, gs_excite, gs_field, gs_switching, gs_switching_jac, gs_surfaces, gs_period, gs_time_events,
+    gs_prepare, gs_excite, gs_field, gs_switching, gs_switching_jac, gs_rates, gs_period, gs_time_events,
 };
 
 const gs_model *gearsym_kahraman_sdof_model(void) { return &model_table; }

@@ -18,7 +18,7 @@
 #ifndef GEARSYM_MODEL_H
 #define GEARSYM_MODEL_H
 
-#define GS_ABI_VERSION 3
+#define GS_ABI_VERSION 4
 
 typedef struct gs_model {
     int abi_version;                 /* GS_ABI_VERSION of the generator */
@@ -37,9 +37,9 @@ typedef struct gs_model {
     void (*switching)(double t, const double *y, const double *p, const double *ex, double *h);
     /* dh/dy (row-major, n_switching x n_state) and the total dh/dt */
     void (*switching_jac)(double t, const double *y, const double *p, const double *ex, double *dhdy, double *dhdt);
-    /* h, dh/dy and dh/dt in one call */
-    void (*surfaces)(double t, const double *y, const double *p, const double *ex, double *h, double *dhdy,
-                     double *dhdt);
+    /* h and its rate r = dh/dt + dh/dy f along a field f (the integrators' check after every step) */
+    void (*rates)(double t, const double *y, const double *p, const double *ex, const double *f, double *h,
+                  double *r);
     /* the forcing period, or 0 for an autonomous model */
     double (*period)(const double *p);
     /* pairs (rate, offset): the known time discontinuities at rate*t = offset + 2 pi k */

@@ -44,6 +44,12 @@
  * table afterwards; steps split by an event or a time discontinuity compute
  * theirs directly.
  *
+ * The glide. Compiled in one unit with a model of at most 16 states (templates/c/unit.c), gs_rk4
+ * runs the tabulated whole steps between events through a copy of its step loop whose arrays have
+ * the model's size, kept in registers; it does the same arithmetic (bit-identical results, tested
+ * with opt[GS_OPT_PLAIN] = 1, which turns it off) and hands every step that needs a look at a
+ * surface back to the general loop.
+ *
  * Phi (n x n, row-major), when not NULL, is integrated with Phi' = J Phi from
  * its given value. rec, when not NULL, receives the state at the nsteps+1
  * grid points (gs_dp45: from its dense output). elog, when not NULL, receives
@@ -71,7 +77,7 @@
 #define GS_FIELD(m, t, y, p, ex, side, dy, J) (m)->field(t, y, p, ex, side, dy, J)
 #define GS_SWITCHING(m, t, y, p, ex, h) (m)->switching(t, y, p, ex, h)
 #define GS_SWITCHING_JAC(m, t, y, p, ex, dhdy, dhdt) (m)->switching_jac(t, y, p, ex, dhdy, dhdt)
-#define GS_SURFACES(m, t, y, p, ex, h, dhdy, dhdt) (m)->surfaces(t, y, p, ex, h, dhdy, dhdt)
+#define GS_RATES(m, t, y, p, ex, f, h, r) (m)->rates(t, y, p, ex, f, h, r)
 #endif
 
 /* statuses, as in gearsym/engine/integrate.py */
@@ -91,7 +97,8 @@
 #define GS_OPT_ATOL 3
 #define GS_OPT_EVENTS_PER_STEP 4
 #define GS_OPT_GRAZING 5
-#define GS_N_OPT 6
+#define GS_OPT_PLAIN 6                 /* 1: every step through the general loop (no glide), for tests */
+#define GS_N_OPT 7
 
 /* info[]: what happened */
 #define GS_INFO_STATUS 0
@@ -102,7 +109,8 @@
 #define GS_INFO_TIME 5
 #define GS_INFO_GRAZING 6
 #define GS_INFO_LOGGED 7
-#define GS_N_INFO 8
+#define GS_INFO_GLIDED 8               /* steps taken by the glide */
+#define GS_N_INFO 9
 
 #define GS_LOCATE_TOL 1e-12
 
@@ -126,9 +134,9 @@ typedef struct {
     const gs_model *m;
     const double *p;
     int n, ns, nn;                 /* nn = n*n when Phi is integrated, else 0 */
-    int mode, saltation, budget;
+    int mode, saltation, budget, plain;
     double grazing_tol;
-    long evals;
+    long evals, glided;
     int events, grazing, step_events, stalls;
     int fail_surface;
     double fail_time;
@@ -138,7 +146,7 @@ typedef struct {
     double *k[7], *K[7];           /* stage derivatives of y and Phi */
     double *q[7];                  /* stages of probing steps (q[0] is k[0]) */
     double *ys, *Ps, *J, *yt, *yn, *Pn, *f1, *F1, *err, *row, *fm, *fp;
-    double *hA, *hB, *hC, *dA, *dB, *dC, *tA, *tB, *tC;   /* h, dh/dy, dh/dt: step start, end, scratch */
+    double *hA, *hB, *hC, *dC, *tC;  /* h at the step's start and end, scratch; dh/dy, dh/dt scratch */
     double *rA, *rB;               /* dh/dt along the trajectory at the step's start and end */
     double *mem;
     /* tabulated excitations: two stage times (start, middle) of each grid step of one period */
@@ -158,6 +166,7 @@ static int gs_open(gs_ctx *c, const gs_model *m, const double *p, double t0, con
     c->mode = (int)opt[GS_OPT_MODE];
     c->saltation = opt[GS_OPT_SALTATION] != 0.0;
     c->budget = (int)opt[GS_OPT_EVENTS_PER_STEP];
+    c->plain = opt[GS_OPT_PLAIN] != 0.0;
     c->grazing_tol = opt[GS_OPT_GRAZING];
     c->elog = elog;
     c->elog_cap = elog ? elog_cap : 0;
@@ -170,7 +179,7 @@ static int gs_open(gs_ctx *c, const gs_model *m, const double *p, double t0, con
                    + 2 * (size_t)n + 2 * (size_t)nn     /* ys, Ps; yn, Pn */
                    + (size_t)n * n                      /* J */
                    + 6 * (size_t)n + (size_t)nn         /* yt, f1, err, row, fm, fp; F1 */
-                   + 8 * (size_t)ns + 3 * (size_t)ns * n + 1;
+                   + 6 * (size_t)ns + (size_t)ns * n + 1;
     c->mem = (double *)calloc(total, sizeof(double));
     c->side = (int *)calloc(2 * (size_t)ns + 1, sizeof(int));
     if (!c->mem || !c->side) return GS_NOMEM;
@@ -186,8 +195,7 @@ static int gs_open(gs_ctx *c, const gs_model *m, const double *p, double t0, con
     c->row = w; w += n; c->fm = w; w += n;  c->fp = w; w += n;
     c->F1 = w; w += nn;
     c->hA = w; w += ns; c->hB = w; w += ns; c->hC = w; w += ns;
-    c->dA = w; w += (size_t)ns * n; c->dB = w; w += (size_t)ns * n; c->dC = w; w += (size_t)ns * n;
-    c->tA = w; w += ns; c->tB = w; w += ns; c->tC = w; w += ns;
+    c->dC = w; w += (size_t)ns * n; c->tC = w; w += ns;
     c->rA = w; w += ns; c->rB = w; w += ns;
     if (ns && side_in && side_in[0] != 0) {
         for (int i = 0; i < ns; ++i) c->side[i] = side_in[i] > 0 ? 1 : -1;
@@ -209,6 +217,7 @@ static int gs_finish(gs_ctx *c, int status, double *info, int *side_out)
     info[GS_INFO_TIME] = c->fail_time;
     info[GS_INFO_GRAZING] = c->grazing;
     info[GS_INFO_LOGGED] = c->logged;
+    info[GS_INFO_GLIDED] = (double)c->glided;
     free(c->mem);
     free(c->side);
     free(c->tab);
@@ -251,6 +260,23 @@ GS_HOT int gs_finite(const double *v, int n)
         if (!isfinite(v[i])) return 0;
     return 1;
 }
+
+
+#if defined(GS_N_STATE) && GS_N_STATE <= 16
+#define GS_GLIDE 1
+#define GS_GN GS_N_STATE
+#define GS_GS (GS_N_SWITCHING + 1)
+/* out = J Phi at the model's size (row-major), the arithmetic of gs_eval */
+GS_HOT void gs_jphi(const double *J, const double *Phi, double *out)
+{
+    for (int i = 0; i < GS_GN; ++i)
+        for (int k = 0; k < GS_GN; ++k) {
+            double acc = 0.0;
+            for (int m = 0; m < GS_GN; ++m) acc += J[i * GS_GN + m] * Phi[m * GS_GN + k];
+            out[i * GS_GN + k] = acc;
+        }
+}
+#endif
 
 /* ------------------------------------------------------------------ steppers */
 
@@ -564,20 +590,6 @@ static double gs_nudge(double t, double h)
 
 /* ------------------------------------------------------------------ the loops */
 
-/* h, its gradient and its rate along the field f at (t, y) */
-GS_HOT void gs_surfaces_at(gs_ctx *c, double t, const double *ex, const double *y, const double *f, double *hv,
-                           double *dv, double *tv, double *rv)
-{
-    int n = c->n;
-    GS_SURFACES(c->m, t, y, c->p, ex, hv, dv, tv);
-    for (int i = 0; i < c->ns; ++i) {
-        const double *row = dv + (size_t)i * n;
-        double r = tv[i];
-        for (int k = 0; k < n; ++k) r += row[k] * f[k];
-        rv[i] = r;
-    }
-}
-
 /* Set up the table of excitations when it pays and is exact: more than one period on a grid that
  * fits it, with excitations that repeat over it. Returns a status (GS_NOMEM) or GS_OK. */
 static int gs_table_open(gs_ctx *c, double t0, double H, int nsteps)
@@ -653,11 +665,118 @@ GS_HOT int gs_carry(gs_ctx *c, double **f_end, double **F_end, int carry_field)
         if (c->nn) gs_swap(&c->K[0], F_end);
     }
     gs_swap(&c->hA, &c->hB);
-    gs_swap(&c->dA, &c->dB);
-    gs_swap(&c->tA, &c->tB);
     gs_swap(&c->rA, &c->rB);
     return carry_field;
 }
+
+#ifdef GS_GLIDE
+/* ------------------------------------------------------------------ the glide
+ *
+ * The fast path of gs_rk4, compiled when the model's sizes are known (templates/c/unit.c) and small:
+ * whole grid steps on the table of excitations, with the state, the stages and Phi in local arrays
+ * of the model's size, so that the compiler keeps them in registers. It runs the arithmetic of the
+ * general loop (gs_rk4_step, gs_eval, gs_detect), so the results are the same to the bit, and stops
+ * before the first step that needs more than a plain step: one whose end has a surface to look at
+ * (as gs_detect decides), or a state that is not finite, or that reaches the time discontinuity at
+ * `limit`, or lies beyond step kmax. The general loop then takes that step. On entry and exit
+ * c->k[0] (and c->K[0]) hold the field at (t0 + k H, y) and c->hA, c->rA the surfaces and their
+ * rates there. Returns the number of steps taken.
+ */
+
+/* one stage: F(Y + w Fp) into Fo (and J (P + w Kp) into Ko) */
+GS_HOT void gs_glide_stage(gs_ctx *c, double t, const double *ex, double w, const double *Y, const double *Fp,
+                           double *Fo, const double *P, const double *Kp, double *Ko, const int var)
+{
+    double Z[GS_GN], Q[GS_GN * GS_GN], J[GS_GN * GS_GN];
+    for (int i = 0; i < GS_GN; ++i) Z[i] = Y[i] + w * Fp[i];
+    if (var)
+        for (int i = 0; i < GS_GN * GS_GN; ++i) Q[i] = P[i] + w * Kp[i];
+    GS_FIELD(c->m, t, Z, c->p, ex, c->side, Fo, var ? J : NULL);
+    if (var) gs_jphi(J, Q, Ko);
+}
+
+/* the glide with (var = 1) or without (var = 0) Phi, inlined twice with var a constant */
+GS_HOT int gs_glide_with(gs_ctx *c, double t0, double H, int k0, int kt, int kmax, double limit, double *y,
+                         double *Phi, double *rec, const int var)
+{
+    const int locate = c->mode == 0, nex = c->nex;
+    double sd[GS_GS], hA[GS_GS], hB[GS_GS], rA[GS_GS], rB[GS_GS];   /* rA, rB: side * the rates */
+    for (int i = 0; i < GS_N_SWITCHING; ++i) {
+        sd[i] = c->side[i];
+        hA[i] = c->hA[i];
+        rA[i] = sd[i] * c->rA[i];
+    }
+    double Y[GS_GN], F[5][GS_GN], P[GS_GN * GS_GN], K[5][GS_GN * GS_GN], Yn[GS_GN], Pn[GS_GN * GS_GN];
+    memcpy(Y, y, sizeof Y);
+    memcpy(F[0], c->k[0], sizeof F[0]);
+    if (var) {
+        memcpy(P, Phi, sizeof P);
+        memcpy(K[0], c->K[0], sizeof K[0]);
+    }
+    /* the excitations from the table (a model without excitations has none: NULL) */
+    const double *const tab = c->tab, *const tab_end = tab ? tab + 2 * (size_t)c->tab_n * nex : NULL;
+    const double *e0 = tab ? tab + 2 * (size_t)kt * nex : NULL;
+    int k = k0;
+    for (; k <= kmax; ++k) {
+        const double t = t0 + k * H, tb = t0 + (k + 1) * H, h = tb - t;
+        if (limit <= tb) break;
+        const double *const em = tab ? e0 + nex : NULL, *const e1 = !tab ? NULL : e0 + 2 * nex == tab_end ? tab : e0 + 2 * nex;
+        gs_glide_stage(c, t + 0.5 * h, em, 0.5 * h, Y, F[0], F[1], P, K[0], K[1], var);
+        gs_glide_stage(c, t + 0.5 * h, em, 0.5 * h, Y, F[1], F[2], P, K[1], K[2], var);
+        gs_glide_stage(c, t + h, e1, 1.0 * h, Y, F[2], F[3], P, K[2], K[3], var);
+        const double w = h / 6.0;
+        for (int i = 0; i < GS_GN; ++i) Yn[i] = Y[i] + w * (F[0][i] + 2 * F[1][i] + 2 * F[2][i] + F[3][i]);
+        if (var)
+            for (int i = 0; i < GS_GN * GS_GN; ++i) Pn[i] = P[i] + w * (K[0][i] + 2 * K[1][i] + 2 * K[2][i] + K[3][i]);
+        double sum = 0.0;   /* not finite when an entry is not (or on overflow: the general loop decides) */
+        for (int i = 0; i < GS_GN; ++i) sum += Yn[i];
+        if (!isfinite(sum)) break;
+        double J[GS_GN * GS_GN];   /* the field at the end: the next step's first stage */
+        GS_FIELD(c->m, tb, Yn, c->p, e1, c->side, F[4], var ? J : NULL);
+        if (var) gs_jphi(J, Pn, K[4]);
+        int look = 0;
+        if (GS_N_SWITCHING) {
+            GS_RATES(c->m, tb, Yn, c->p, e1, F[4], hB, rB);
+            for (int i = 0; i < GS_N_SWITCHING; ++i) {
+                rB[i] *= sd[i];
+                look |= sd[i] * hB[i] < 0.0 || (locate && rA[i] < 0.0 && rB[i] > 0.0);
+            }
+        }
+        if (look) break;
+        memcpy(Y, Yn, sizeof Y);
+        memcpy(F[0], F[4], sizeof F[0]);
+        memcpy(hA, hB, sizeof hA);
+        memcpy(rA, rB, sizeof rA);
+        if (var) {
+            memcpy(P, Pn, sizeof P);
+            memcpy(K[0], K[4], sizeof K[0]);
+        }
+        if (rec) memcpy(rec + (size_t)(k + 1) * GS_GN, Y, sizeof Y);
+        e0 = e1;
+    }
+    if (k == k0) return 0;
+    memcpy(y, Y, sizeof Y);
+    memcpy(c->k[0], F[0], sizeof F[0]);
+    for (int i = 0; i < GS_N_SWITCHING; ++i) {
+        c->hA[i] = hA[i];
+        c->rA[i] = sd[i] * rA[i];
+    }
+    if (var) {
+        memcpy(Phi, P, sizeof P);
+        memcpy(c->K[0], K[0], sizeof K[0]);
+    }
+    c->evals += 4L * (k - k0);
+    c->glided += k - k0;
+    return k - k0;
+}
+
+static int gs_glide(gs_ctx *c, double t0, double H, int k0, int kt, int kmax, double limit, double *y, double *Phi,
+                    double *rec)
+{
+    return Phi ? gs_glide_with(c, t0, H, k0, kt, kmax, limit, y, Phi, rec, 1)
+               : gs_glide_with(c, t0, H, k0, kt, kmax, limit, y, NULL, rec, 0);
+}
+#endif
 
 int gs_rk4(const gs_model *m, double t0, double t1, int nsteps, double *y, const double *p,
            double *Phi, double *rec, double *elog, int elog_cap, int *side, const double *opt, double *info)
@@ -676,6 +795,13 @@ int gs_rk4(const gs_model *m, double t0, double t1, int nsteps, double *y, const
     long budget = (long)c.budget * nsteps;
     if (rec) memcpy(rec, y, sizeof(double) * n);
     for (int k = 0, kt = 0; k < nsteps && !status; ++k, kt = (kt + 1 == c.tab_n) ? 0 : kt + 1) {
+#ifdef GS_GLIDE
+        if (have_k1 && (have_h || !c.ns) && (c.tab || m->n_excite == 0) && !at_jump && !c.plain && k < nsteps - 1) {
+            int done = gs_glide(&c, t0, H, k, kt, nsteps - 2, next < ni ? instants[next] : INFINITY, y, Phi, rec);
+            k += done;
+            if (c.tab) kt = (int)((kt + (long)done) % c.tab_n);
+        }
+#endif
         double t = t0 + k * H, tend = (k == nsteps - 1) ? t1 : t0 + (k + 1) * H;
         c.step_events = 0;
         while (t < tend) {
@@ -690,7 +816,7 @@ int gs_rk4(const gs_model *m, double t0, double t1, int nsteps, double *y, const
                                     whole ? gs_table(&c, kt + 1 == c.tab_n ? 0 : kt + 1, 0) : NULL};
             const double *const *ex = whole ? exs : NULL;
             if (!have_k1) gs_eval(&c, t + lo, ex0, y, Phi, c.k[0], c.K[0]);
-            if (c.ns && !have_h) gs_surfaces_at(&c, t, ex0, y, c.k[0], c.hA, c.dA, c.tA, c.rA);
+            if (c.ns && !have_h) GS_RATES(m, t, y, p, ex0, c.k[0], c.hA, c.rA);
             gs_rk4_step(&c, c.k, c.K, t, h, y, Phi, c.yn, c.Pn, lo, hi, ex);
             if (!gs_finite(c.yn, n)) { status = GS_DIVERGED; c.fail_time = t; break; }
             /* the field at the end: the end rate of h, and the next step's first stage */
@@ -698,7 +824,7 @@ int gs_rk4(const gs_model *m, double t0, double t1, int nsteps, double *y, const
             double theta = 2.0;
             int i = -1;
             if (c.ns) {
-                gs_surfaces_at(&c, tb, exs[1], c.yn, c.f1, c.hB, c.dB, c.tB, c.rB);
+                GS_RATES(m, tb, c.yn, p, exs[1], c.f1, c.hB, c.rB);
                 i = gs_detect(&c, gs_rk4_step, t, h, y, c.yn, lo, &theta);
             }
             if (i >= 0 && c.mode == 1) {
@@ -763,7 +889,7 @@ int gs_dp45(const gs_model *m, double t0, double t1, int nsteps, double *y, cons
         if (!(h >= 1e-14 * (1.0 + fabs(t))) && !(to_limit && h > 0.0)) { status = GS_UNDERFLOW; c.fail_time = t; break; }
         double lo = at_jump ? gs_nudge(t, h) : 0.0, hi = to_jump ? gs_nudge(limit, h) : 0.0;
         if (!have_k1) gs_eval(&c, t + lo, NULL, y, Phi, c.k[0], c.K[0]);
-        if (c.ns && !have_h) gs_surfaces_at(&c, t, NULL, y, c.k[0], c.hA, c.dA, c.tA, c.rA);
+        if (c.ns && !have_h) GS_RATES(m, t, y, p, NULL, c.k[0], c.hA, c.rA);
         have_k1 = have_h = 1;
         gs_dp_step(&c, c.k, c.K, t, h, y, Phi, c.yn, c.Pn, lo, hi, NULL);
         double e2 = 0.0;
@@ -780,7 +906,7 @@ int gs_dp45(const gs_model *m, double t0, double t1, int nsteps, double *y, cons
         double tb = to_limit ? limit : t + h, theta = 2.0;
         int i = -1;
         if (c.ns) {
-            gs_surfaces_at(&c, tb, NULL, c.yn, c.f1, c.hB, c.dB, c.tB, c.rB);
+            GS_RATES(m, tb, c.yn, p, NULL, c.f1, c.hB, c.rB);
             i = gs_detect(&c, gs_dp_step, t, h, y, c.yn, lo, &theta);
         }
         double hstep = h, tnew = tb;

@@ -18,6 +18,6 @@
 #define GS_FIELD(m, t, y, p, ex, side, dy, J) ((void)(m), gs_field(t, y, p, ex, side, dy, J))
 #define GS_SWITCHING(m, t, y, p, ex, h) ((void)(m), gs_switching(t, y, p, ex, h))
 #define GS_SWITCHING_JAC(m, t, y, p, ex, dhdy, dhdt) ((void)(m), gs_switching_jac(t, y, p, ex, dhdy, dhdt))
-#define GS_SURFACES(m, t, y, p, ex, h, dhdy, dhdt) ((void)(m), gs_surfaces(t, y, p, ex, h, dhdy, dhdt))
+#define GS_RATES(m, t, y, p, ex, f, h, r) ((void)(m), gs_rates(t, y, p, ex, f, h, r))
 
 #include "integrate_source.h"
