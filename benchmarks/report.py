@@ -78,7 +78,7 @@ def _targets(results: dict, matched: dict) -> list[str]:
     var = rows[("neither_shaft", "gearsym C RK4, 1024 steps/period, variational")]["ms_per_period"]
     ivp = [v for (m, row), v in matched.items() if m == "neither_shaft" and row.startswith("solve_ivp")]
     jit = [v for (m, row), v in matched.items() if m == "neither_shaft" and row.startswith("JiTCODE")]
-    lam = {r["row"].split()[0].split(".")[0]: r for r in results["lambda1"]}
+    lam_fast, lam_jit = _lambda1_pair(results)
     two = next(d for d in results["diagram"] if d["workers"] == 2)
     carried = results["carried"]
     carried_ratio = carried["seconds"] / carried["periods"] * 1e3 / floor
@@ -102,9 +102,10 @@ def _targets(results: dict, matched: dict) -> list[str]:
     if jit:
         lines.append(f"| ≥ 10× faster than JiTCODE at matched accuracy, state | {_ratio(min(jit))}× | "
                      f"{verdict(min(jit) >= 10)} |")
-    if "gearsym" in lam and "JiTCODE" in lam:
-        f = lam["JiTCODE"]["seconds"] / lam["gearsym"]["seconds"]
-        lines.append(f"| ≥ 10× faster than JiTCODE for λ1 (tangent dynamics) | {_ratio(f)}× | {verdict(f >= 10)} |")
+    if lam_fast and lam_jit:
+        f = lam_jit["seconds"] / lam_fast["seconds"]
+        lines.append(f"| ≥ 10× faster than JiTCODE for λ1 (tangent dynamics) at matched accuracy | {_ratio(f)}× "
+                     f"({lam_fast['steps']} RK4 steps per period, see \"λ1 at one frequency\") | {verdict(f >= 10)} |")
     lines += [f"| {two['points']}-point fixed-start diagram with 2 workers under 12 s | {two['seconds']:.1f} s | "
               f"{verdict(two['points'] >= 1000 and two['seconds'] < 12)} |",
               f"| carried up-sweep (serial) at most 1.5× the floor for the same periods | {_ratio(carried_ratio)}× | "
@@ -129,10 +130,13 @@ def render(results: dict) -> str:
              f"{_load(m.get('load_average_at_end'))} at the end: the machine is shared, so absolute times vary "
              "between runs; the ratios within one run are what to read.", "",
              "### Targets of issue #9", "",
-             "What the C integrators do today: the excitations tabulated once per period on the RK4 grid, the "
-             "model and the integrators compiled as one unit so that the field is inlined into the step loop, "
-             "field and surface rates carried from one step to the next, and the tangent product J·Φ without a "
-             "branch per entry. Not done: many parameter points per C call. The rows say what is met.", ""]
+             "What the C integrators do today: the excitations tabulated once per period on the RK4 grid (or over "
+             "the span), the model and the integrators compiled as one unit so that the field is inlined into the "
+             "step loop, and there a copy of the step loop sized to the model (the glide, at most 16 states) that "
+             "keeps the state, the stages and Φ in registers between events and hands every step with a surface "
+             "to look at to the general loop; the surfaces' rates from a generated function of their nonzero "
+             "terms; the tangent basis renormalised inside the integrator for Lyapunov exponents, many periods "
+             "per call. Not done: many parameter points per C call. The rows say what is met.", ""]
     lines += _targets(results, matched)
     lines += _reading(results)
     lines += ["### Time per forcing period", "",
@@ -173,16 +177,42 @@ def _load(values) -> str:
     return "unknown" if not values else ", ".join(f"{v:.2f}" for v in values)
 
 
+def _lambda1_pair(results: dict) -> tuple[dict | None, dict | None]:
+    """The fastest gearsym λ1 row at matched accuracy, and JiTCODE's row.
+
+    Matched: gearsym's RK4 at that step count has a state error (the integration table) no larger than
+    JiTCODE's at its tolerance, and its λ1 equals that of the finest gearsym row within a hundredth of its
+    statistical error (the integration error is negligible against the averaging)."""
+    rows = results["lambda1"]
+    jit = next((r for r in rows if r["row"].startswith("JiTCODE")), None)
+    ours = [r for r in rows if r.get("steps")]
+    if not jit or not ours:
+        return None, jit
+    errors = {(r["model"], r["row"]): r["error"] for r in results["integration"]}
+    jit_error = errors.get(("neither_shaft", "JiTCODE dopri5 rtol 1e-10"), 0.0)
+    finest = max(ours, key=lambda r: r["steps"])
+
+    def matched(r):
+        state = errors.get(("neither_shaft", f"gearsym C RK4, {r['steps']} steps/period"), math.inf)
+        return state <= jit_error and abs(r["lambda1"] - finest["lambda1"]) <= 0.01 * finest["error"]
+    good = [r for r in ours if matched(r)]
+    return (min(good, key=lambda r: r["seconds"]) if good else None), jit
+
+
 def _lambda1(results: dict) -> list[str]:
     rows = results["lambda1"]
     lines = ["### λ1 at one frequency", "",
              f"neither_shaft as above, {rows[0]['periods']} forcing periods (transient, then recorded). "
-             "gearsym's row is `gearsym.lyapunov` (one tangent vector through the monodromy of each period, "
-             "saltation included, QR-renormalised; its error from 20 blocks). "
+             "gearsym's rows are `gearsym.lyapunov` (the tangent dynamics with the saltation matrix at every "
+             "crossing, renormalised once a period inside the C integrator, many periods per call; the error "
+             "from 20 blocks) at two step counts: the RK4 rows of the integration table give their state error. "
              "JiTCODE's `jitcode_lyap` cannot differentiate the dead zone, so its row integrates "
-             "a hand-written tangent system, which has no saltation (so its λ1 differs).", "",
+             "a hand-written tangent system, which has no saltation (so its λ1 differs). The target compares "
+             "the fastest gearsym row whose state error is at most JiTCODE's (rtol 1e-10) and whose λ1 equals "
+             "the finest row's within a hundredth of its error.", "",
              "| row | seconds | λ1 | × gearsym |", "| --- | --- | --- | --- |"]
-    base = rows[0]["seconds"]
+    base = min(r["seconds"] for r in rows if r.get("steps")) if any(r.get("steps") for r in rows) else rows[0][
+        "seconds"]
     for r in rows:
         lines.append(f"| {r['row']} | {r['seconds']:.3g} | {r['lambda1']:.5g} {r.get('label', '')} | "
                      f"{_ratio(r['seconds'] / base)} |")
@@ -204,8 +234,8 @@ def _sweeps(results: dict) -> list[str]:
                      f"{_ratio(per / floor)} |")
     c = results["carried"]
     per = c["seconds"] / c["periods"] * 1e3
-    lines.append(f"| up-sweep, state carried (serial) | {c['points']} | {c['seconds']:.2f} | {per:.4g} | "
-                 f"{_ratio(per / floor)} |")
+    lines.append(f"| up-sweep, state carried (serial, `gearsym.bifurcation_diagram`, no settling or tangent run) | "
+                 f"{c['points']} | {c['seconds']:.2f} | {per:.4g} | {_ratio(per / floor)} |")
     p = results["plane"]
     lines += ["", f"A parameter plane (`quantity = lambda1`, {p['points']} points, {p['periods_per_point']} periods "
               f"each): `--workers 1` {p['workers_1_seconds']:.2f} s, `--workers 2` {p['workers_2_seconds']:.2f} s, "

@@ -36,6 +36,8 @@ BENCH_OPTIONS = {"mesh_damping": "contact", "backlash_origin": "contact", "backl
 BENCH_PARAMS = {"eta": 7.0, "omega": 1.3}
 MODELS = {"neither_shaft": (BENCH_OPTIONS, BENCH_PARAMS), "both_shafts": ({}, {}), "micro_segment": ({}, {})}
 STEPS = 1024
+COARSE_STEPS = (256, 128)
+LAMBDA1_STEPS = (1024, 256)
 ERROR_PERIODS = 10
 REFERENCE_STEPS = 16384
 START_PERIODS = 200
@@ -112,6 +114,8 @@ def integration_rows(name: str, quick: bool, floor: peers.Floor | None) -> list[
     rk4, dp45 = Settings(steps=STEPS), Settings(method="dp45", rtol=1e-8, atol=1e-10)
     gearsym_row("gearsym C RK4, 1024 steps/period", rk4, False, STEPS)
     gearsym_row("gearsym C RK4, 1024 steps/period, variational", rk4, True, STEPS)
+    for coarse in COARSE_STEPS:   # the same integrator at the accuracy of the peers
+        gearsym_row(f"gearsym C RK4, {coarse} steps/period", Settings(steps=coarse), False, coarse)
     gearsym_row("gearsym C dp45, rtol 1e-8", dp45, False, 1)
     gearsym_row("gearsym C dp45, rtol 1e-8, variational", dp45, True, 1)
     if name == "neither_shaft" and floor is not None:
@@ -171,21 +175,20 @@ def diagram(points: int, workers: int) -> dict:
 
 
 def carried_sweep(points: int) -> dict:
-    """The up-sweep with the state carried from point to point (serial): 500 + 100 periods per point."""
-    from gearsym.engine.integrate import flow
+    """The up-sweep with the state carried from point to point (serial, ``gearsym.bifurcation_diagram``):
+    500 + 100 periods per point, no further settling and no tangent run, so that every point integrates the
+    same periods (a periodic point's exponent from its multipliers adds at most 16 variational periods)."""
+    from gearsym.analysis.sweep import SweepSettings, bifurcation_diagram
     from gearsym.engine.settings import Settings
 
     system = bench_system()
-    settings = Settings(steps=STEPS)
-    y = np.zeros(2)
+    ss = SweepSettings(transient=500, record=100, lyapunov_periods=0, settle=0)
+    step = 2.0 / (points - 1)
     start = time.perf_counter()
-    for omega in np.linspace(0.5, 2.5, points):
-        s = system.with_params(omega=float(omega))
-        T = s.forcing_period
-        y = flow(s, y, 0.0, 500 * T, steps=500 * STEPS, settings=settings).y
-        out = flow(s, y, 0.0, 100 * T, steps=100 * STEPS, settings=settings, record=True)
-        y = out.y
-    return {"points": points, "seconds": time.perf_counter() - start, "periods": points * 600}
+    table = bifurcation_diagram(system, start=0.5, stop=2.5, step=step, sweep="up", settings=Settings(steps=STEPS),
+                                ss=ss)
+    seconds = time.perf_counter() - start
+    return {"points": len(table.points), "seconds": seconds, "periods": len(table.points) * 600}
 
 
 def plane_workers(quick: bool) -> dict:
@@ -214,12 +217,15 @@ def lambda1_rows(quick: bool) -> list[dict]:
     T = system.forcing_period
     transient, record = (100, 100) if quick else (500, 1000)
     rows = []
-    start = time.perf_counter()
-    result = lyapunov(system, settings=Settings(steps=STEPS),
-                      lyap=LyapunovSettings(transient=transient, duration=record))
-    rows.append({"row": "gearsym.lyapunov: C RK4 1024 steps, variational with saltation, QR once a period",
-                 "seconds": time.perf_counter() - start, "lambda1": float(result.exponents_per_time[0]),
-                 "label": f"± {float(result.error[0]):.2g}"})
+    for steps in LAMBDA1_STEPS:
+        lyapunov(system, settings=Settings(steps=steps), lyap=LyapunovSettings(transient=0, duration=20))  # warm
+        start = time.perf_counter()
+        result = lyapunov(system, settings=Settings(steps=steps),
+                          lyap=LyapunovSettings(transient=transient, duration=record))
+        rows.append({"row": f"gearsym.lyapunov: C RK4 {steps} steps/period, variational with saltation, "
+                            "QR once a period", "steps": steps,
+                     "seconds": time.perf_counter() - start, "lambda1": float(result.exponents_per_time[0]),
+                     "error": float(result.error[0]), "label": f"± {float(result.error[0]):.2g}"})
     if peers.jitcode_available():
         ode, _ = peers.jitcode_tangent(system.params)
         start = time.perf_counter()

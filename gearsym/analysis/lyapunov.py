@@ -211,6 +211,48 @@ def initial_vectors(n: int, k: int) -> np.ndarray:
     return (Q * np.where(np.diag(R) < 0, -1.0, 1.0))[:, :k]
 
 
+def tangent_run(system: System, y, basis: np.ndarray, *, intervals: int, dt: float, steps: int,
+                settings: Settings, bar=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Advance ``y`` and an orthonormal tangent basis (``n x n``) over ``intervals`` intervals of ``dt`` (``steps``
+    grid steps each) from forcing phase 0, with QR after each: ``(y, basis, logs)``, ``logs`` of shape
+    ``(intervals, n)``, the logs of ``|diag R|``.
+
+    The integrator renormalises in C, many intervals per call (``flow(renormalise=steps)``); a field with
+    time discontinuities runs one period per call (:func:`~gearsym.engine.simulate.periodic_flow`) with the
+    QR here. ``bar`` (a progress bar) is advanced by the intervals done; Ctrl-C is seen between calls.
+
+    Examples
+    --------
+    >>> import gearsym
+    >>> s = gearsym.derive("tests/data/ode/linear_oscillator.toml").compile(backend="c")
+    >>> T = s.forcing_period
+    >>> y, basis, logs = tangent_run(s, [0.0, 0.0], np.eye(2), intervals=50, dt=T, steps=512, settings=Settings())
+    >>> np.round(logs.sum(axis=0) / (50 * T), 3).tolist()   # -zeta twice (zeta = 0.1)
+    [-0.1, -0.1]
+    """
+    logs = np.empty((intervals, system.n_state))
+    y = np.asarray(y, dtype=float)
+    if system.library.n_time_events:
+        for i in range(intervals):
+            y, M, _ = periodic_flow(system, y, 0.0, dt, steps=steps, settings=settings, variational=True)
+            basis, logs[i] = qr_step(basis, M)
+            if bar is not None:
+                bar.update()
+        return y, basis, logs
+    per = max(1, CHUNK_STEPS // steps)
+    done = 0
+    while done < intervals:
+        m = min(per, intervals - done)
+        out = flow(system, y, 0.0, m * dt, steps=m * steps, settings=settings, variational=True, tangent=basis,
+                   renormalise=steps)
+        y, basis = out.y, out.monodromy
+        logs[done:done + m] = out.logs
+        done += m
+        if bar is not None:
+            bar.update(m)
+    return y, basis, logs
+
+
 def block_statistics(logs: np.ndarray, dt: float, blocks: int) -> tuple[np.ndarray, np.ndarray]:
     """Mean exponent per unit time of ``logs`` (one row per interval of ``dt``) and its standard error over blocks.
 
@@ -319,13 +361,10 @@ def lyapunov(system: System, y0=None, *, settings: Settings = Settings(),
     t = t_trans
     with progress_bar(count, enabled=lyap.progress, desc="lyapunov", unit="interval") as bar:
         if lyap.method == "tangent":
-            Q = initial_vectors(system.n_state, k)
-            for i in range(count):
-                t1 = t_trans + (i + 1) * dt
-                y, M, _ = periodic_flow(system, y, t, t1, steps=spi, settings=settings, variational=True)
-                t = t1
-                Q, logs[i] = qr_step(Q, M)
-                bar.update()
+            basis = initial_vectors(system.n_state, system.n_state)
+            y, _, all_logs = tangent_run(system, y, basis, intervals=count, dt=dt, steps=spi, settings=settings,
+                                         bar=bar)
+            logs = all_logs[:, :k]
         else:
             d0 = lyap.separation * (1.0 + float(np.linalg.norm(y)))
             v = initial_vectors(system.n_state, 1)[:, 0]
@@ -348,5 +387,4 @@ def lyapunov(system: System, y0=None, *, settings: Settings = Settings(),
 
 
 __all__ = ["LyapunovResult", "LyapunovSettings", "METHODS", "advance", "block_statistics", "initial_vectors", "lyapunov",
-           "qr_step",
-           "start_state"]
+           "qr_step", "start_state", "tangent_run"]

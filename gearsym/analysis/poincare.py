@@ -25,7 +25,8 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from gearsym.analysis.classify import ClassifySettings, Motion, classify
-from gearsym.analysis.lyapunov import LyapunovResult, advance, block_statistics, initial_vectors, qr_step, start_state
+from gearsym.analysis.lyapunov import (CHUNK_STEPS, LyapunovResult, advance, block_statistics, initial_vectors, qr_step,
+                                       start_state)
 from gearsym.analysis.progress import progress_bar
 from gearsym.analysis.shooting import forcing_period_of
 from gearsym.compile.system import System
@@ -311,9 +312,13 @@ def poincare(system: System, y0=None, *, section: Section = PhaseSection(), sett
     Q = initial_vectors(system.n_state, 1)
     surface = system.switching_names.index(section.surface) if isinstance(section, SurfaceSection) else -1
     interrupted = False
+    strobe = isinstance(section, PhaseSection) and T is not None and not system.library.n_time_events
     with progress_bar(ps.points, enabled=ps.progress, desc="poincare") as bar:
         try:
-            for i in range(limit):
+            if strobe:
+                y, t = _strobe(system, y, t, section.phase / (2 * math.pi) * T, T, spi, min(ps.points, limit),
+                               settings, ps.lyapunov, pts, times, logs, bar)
+            for i in range(0 if strobe else limit):
                 if len(pts) >= ps.points:
                     break
                 t1 = start + (i + 1) * dt
@@ -369,6 +374,29 @@ def poincare(system: System, y0=None, *, section: Section = PhaseSection(), sett
     if interrupted:
         raise Interrupted(f"interrupted: {len(P)} of {ps.points} section points found", partial=result)
     return result
+
+
+def _strobe(system: System, y, t: float, local: float, T: float, spi: int, count: int, settings: Settings,
+            tangent: bool, pts: list, times: list, logs: list, bar) -> tuple[np.ndarray, float]:
+    """A stroboscopic map of a field without time jumps, many periods per integrator call from the local time
+    ``local`` (the section's phase): each period's end state into ``pts`` (its time, ``t`` on, into ``times``)
+    and, with ``tangent``, the renormalised tangent logs into ``logs``, as :func:`lyapunov` computes them."""
+    basis = initial_vectors(system.n_state, system.n_state) if tangent else None
+    per = max(1, CHUNK_STEPS // spi)
+    done = 0
+    while done < count:
+        m = min(per, count - done)
+        out = flow(system, y, local, local + m * T, steps=m * spi, settings=settings, record=True,
+                   variational=tangent, tangent=basis, renormalise=spi if tangent else 0)
+        for j in range(1, m + 1):
+            pts.append(out.samples[j * spi].copy())
+            times.append(t + j * T)
+        if tangent:
+            logs.extend(out.logs[:, :1])
+            basis = out.monodromy
+        y, t, done = out.y, t + m * T, done + m
+        bar.update(m)
+    return y, t
 
 
 __all__ = ["PhaseSection", "PlaneSection", "PoincareResult", "PoincareSettings", "Section", "SurfaceSection",

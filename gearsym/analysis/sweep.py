@@ -27,7 +27,7 @@ import numpy as np
 
 from gearsym.analysis.classify import ClassifySettings, Motion, classify, detect_period
 from gearsym.analysis.floquet import multipliers
-from gearsym.analysis.lyapunov import block_statistics, initial_vectors, qr_step, start_state
+from gearsym.analysis.lyapunov import block_statistics, initial_vectors, start_state, tangent_run
 from gearsym.analysis.progress import progress_bar
 from gearsym.analysis.shooting import forcing_period_of
 from gearsym.compile.system import System
@@ -260,13 +260,9 @@ def _exponent_of_orbit(system, y, n, T, settings) -> float:
 
 
 def _exponent_by_tangent(system, y, T, periods, settings) -> tuple[float, float, np.ndarray]:
-    Q = initial_vectors(system.n_state, 1)
-    logs = np.empty((periods, 1))
-    for i in range(periods):
-        out = flow(system, y, 0.0, T, steps=settings.steps, settings=settings, variational=True)
-        y = out.y
-        Q, logs[i] = qr_step(Q, out.monodromy)
-    mean, err = block_statistics(logs, T, 20)
+    y, _, logs = tangent_run(system, y, initial_vectors(system.n_state, system.n_state), intervals=periods, dt=T,
+                             steps=settings.steps, settings=settings)
+    mean, err = block_statistics(logs[:, :1], T, 20)
     return float(mean[0]), float(err[0]), y
 
 

@@ -69,9 +69,10 @@ class ModelTable(ctypes.Structure):
     ]
 
 
-# gs_rk4 and gs_dp45 (templates/c/integrate.c): model, t0, t1, steps, y, p, Phi, rec, elog, elog_cap, side, opt, info
+# gs_rk4 and gs_dp45 (templates/c/integrate.c): model, t0, t1, steps, y, p, Phi, rec, logs, elog, elog_cap, side, opt,
+# info
 _INTEGRATOR_ARGS = [ctypes.POINTER(ModelTable), ctypes.c_double, ctypes.c_double, ctypes.c_int, _DOUBLE_P, _DOUBLE_P,
-                    _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, ctypes.c_int, _INT_P, _DOUBLE_P, _DOUBLE_P]
+                    _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, ctypes.c_int, _INT_P, _DOUBLE_P, _DOUBLE_P]
 
 
 class CLibrary:

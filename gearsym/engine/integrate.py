@@ -56,6 +56,10 @@ class Flow:
         One row per crossing, ``(time, surface index, new side, *state)``,
         shape ``(k, 3 + n)``, when asked for; the state is the one at the
         crossing.
+    logs : ndarray or None
+        With ``renormalise``: the logs of the norms of ``Phi``'s columns at the
+        end of each interval, before they were orthonormalised, shape
+        ``(intervals, n)``; ``monodromy`` is then the orthonormalised ``Phi``.
     """
 
     y: np.ndarray
@@ -66,6 +70,7 @@ class Flow:
     steps: int = 0
     grazing: int = 0
     event_log: np.ndarray | None = None
+    logs: np.ndarray | None = None
 
 
 def steps_for(system: System, T: float, settings: Settings) -> int:
@@ -99,7 +104,8 @@ def _checked(system: System, y0, t0, t1, steps) -> tuple[np.ndarray, float, floa
 
 
 def flow(system: System, y0, t0: float, t1: float, *, steps: int, settings: Settings = Settings(),
-         variational: bool = False, record: bool = False, log_events: int = 0) -> Flow:
+         variational: bool = False, record: bool = False, log_events: int = 0, tangent=None,
+         renormalise: int = 0) -> Flow:
     """Integrate ``system`` from ``(t0, y0)`` to ``t1`` on a grid of ``steps`` equal steps.
 
     Parameters
@@ -117,6 +123,14 @@ def flow(system: System, y0, t0: float, t1: float, *, steps: int, settings: Sett
         Keep the state at the ``steps + 1`` grid points.
     log_events : int
         Keep up to this many crossings in ``Flow.event_log``.
+    tangent : array_like, optional
+        ``Phi(t0)``, ``n x n`` (default: the identity); with ``variational``.
+    renormalise : int
+        With ``variational``: every this many grid steps (a divisor of
+        ``steps``), orthonormalise the columns of ``Phi`` in order (modified
+        Gram-Schmidt) and keep the logs of their norms in ``Flow.logs``: from an
+        orthonormal ``tangent``, the increments of the QR method for Lyapunov
+        exponents, many intervals in one integrator call.
 
     Raises
     ------
@@ -139,7 +153,8 @@ def flow(system: System, y0, t0: float, t1: float, *, steps: int, settings: Sett
     if isinstance(log_events, bool) or not isinstance(log_events, Integral) or not 0 <= log_events <= 10**8:
         raise SettingsError(f"log_events must be a whole number in [0, 1e8], not {log_events!r}")
     n = system.n_state
-    phi = np.eye(n) if variational else None
+    phi = _tangent(tangent, n, variational)
+    renorm = _renormalise(renormalise, steps, variational)
     mode = settings.events == "paper"
     if system.backend != "c":
         if settings.method != "rk4":
@@ -149,21 +164,25 @@ def flow(system: System, y0, t0: float, t1: float, *, steps: int, settings: Sett
 
         status, y, phi, rec, twin = rk4(system.library.module, system.p, t0, t1, steps, y, phi, mode=int(mode),
                                         saltation=settings.saltation, budget=settings.max_events_per_step,
-                                        grazing_tol=settings.grazing_tol, record=record, log_cap=log_events)
+                                        grazing_tol=settings.grazing_tol, record=record, log_cap=log_events,
+                                        renorm=renorm)
         st.raise_for(status, t1=t1, time=twin.fail_time, surface=twin.fail_surface, state=y,
                      surfaces=system.switching_names, budget=settings.max_events_per_step)
         log = np.array(twin.log, dtype=float).reshape(-1, 3 + n) if log_events else None
-        return Flow(y, phi, rec, twin.events, twin.evals, steps, twin.grazing, log)
+        logs = np.array(twin.renorm_logs, dtype=float).reshape(-1, n) if renorm else None
+        return Flow(y, phi, rec, twin.events, twin.evals, steps, twin.grazing, log, logs)
     lib = system.library
     opt = np.zeros(st.N_OPT)
-    opt[[st.OPT_MODE, st.OPT_SALTATION, st.OPT_RTOL, st.OPT_ATOL, st.OPT_EVENTS_PER_STEP, st.OPT_GRAZING]] = [
-        mode, settings.saltation, settings.rtol, settings.atol, settings.max_events_per_step, settings.grazing_tol]
+    opt[[st.OPT_MODE, st.OPT_SALTATION, st.OPT_RTOL, st.OPT_ATOL, st.OPT_EVENTS_PER_STEP, st.OPT_GRAZING,
+         st.OPT_RENORM]] = [mode, settings.saltation, settings.rtol, settings.atol, settings.max_events_per_step,
+                            settings.grazing_tol, renorm]
     if record and (steps + 1) * n * 8 > MAX_RECORD_BYTES:
         raise SettingsError(f"recording {steps + 1} grid points of {n} states needs "
                             f"{(steps + 1) * n * 8 / 2**30:.1f} GiB; record fewer steps "
                             f"(at most {MAX_RECORD_BYTES // 2**30} GiB)")
     rec = np.empty((steps + 1, n)) if record else None
     elog = np.empty((log_events, 3 + n)) if log_events else None
+    logs = np.empty((steps // renorm, n)) if renorm else None
     integrator = lib.lib.gs_rk4 if settings.method == "rk4" else lib.lib.gs_dp45
     side = np.zeros(max(len(system.switching_names), 1), dtype=np.intc)
     info = np.zeros(st.N_INFO)
@@ -173,22 +192,51 @@ def flow(system: System, y0, t0: float, t1: float, *, steps: int, settings: Sett
         return None if a is None else a.ctypes.data_as(kind)
 
     # A long span runs as pieces of the same grid, with the sides, Phi and the counts carried across: a
-    # C call cannot be interrupted, and between pieces Ctrl-C is seen.
-    for a in range(0, steps, CHUNK_STEPS):
-        b = min(a + CHUNK_STEPS, steps)
+    # C call cannot be interrupted, and between pieces Ctrl-C is seen. Pieces hold whole intervals.
+    piece = max(renorm, CHUNK_STEPS // renorm * renorm) if renorm else CHUNK_STEPS
+    for a in range(0, steps, piece):
+        b = min(a + piece, steps)
         ta = t0 if a == 0 else t0 + a * (t1 - t0) / steps
         tb = t1 if b == steps else t0 + b * (t1 - t0) / steps
         logged = totals["logged"]
         status = integrator(lib.table_ptr, ta, tb, b - a, ptr(y), ptr(system.p), ptr(phi),
-                            ptr(rec[a:] if rec is not None else None), ptr(elog[logged:] if elog is not None else None),
-                            log_events - logged, ptr(side, _INT_P), ptr(opt), ptr(info))
+                            ptr(rec[a:] if rec is not None else None), ptr(logs[a // renorm:] if renorm else None),
+                            ptr(elog[logged:] if elog is not None else None), log_events - logged,
+                            ptr(side, _INT_P), ptr(opt), ptr(info))
         for key, slot in (("events", st.INFO_EVENTS), ("evals", st.INFO_EVALS), ("steps", st.INFO_STEPS),
                           ("grazing", st.INFO_GRAZING), ("logged", st.INFO_LOGGED)):
             totals[key] += int(info[slot])
         st.raise_for(int(status), t1=t1, time=float(info[st.INFO_TIME]), surface=int(info[st.INFO_SURFACE]),
                      state=y, surfaces=system.switching_names, budget=settings.max_events_per_step)
     log = elog[: totals["logged"]].copy() if log_events else None
-    return Flow(y, phi, rec, totals["events"], totals["evals"], totals["steps"], totals["grazing"], log)
+    return Flow(y, phi, rec, totals["events"], totals["evals"], totals["steps"], totals["grazing"], log, logs)
+
+
+def _tangent(tangent, n: int, variational: bool) -> np.ndarray | None:
+    """``Phi(t0)``: the identity, or ``tangent`` checked as ``n x n`` finite numbers (with ``variational`` only)."""
+    if tangent is None:
+        return np.eye(n) if variational else None
+    if not variational:
+        raise SettingsError("tangent (Phi at t0) needs variational=True")
+    try:
+        phi = np.array(tangent, dtype=float)
+    except (TypeError, ValueError):
+        phi = None
+    if phi is None or phi.shape != (n, n) or not np.all(np.isfinite(phi)):
+        raise SettingsError(f"tangent must be {n} x {n} finite numbers (Phi at t0)")
+    return np.ascontiguousarray(phi)
+
+
+def _renormalise(renormalise, steps: int, variational: bool) -> int:
+    if renormalise == 0 and not isinstance(renormalise, bool):
+        return 0
+    if isinstance(renormalise, bool) or not isinstance(renormalise, Integral) or renormalise < 1 \
+            or steps % renormalise:
+        raise SettingsError(f"renormalise must be a whole number of grid steps dividing steps = {steps}, "
+                            f"not {renormalise!r}")
+    if not variational:
+        raise SettingsError("renormalise needs variational=True")
+    return int(renormalise)
 
 
 __all__ = ["Flow", "MAX_STEPS", "Settings", "flow", "steps_for"]

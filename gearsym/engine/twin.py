@@ -63,6 +63,7 @@ class _Twin:
         self.fail_surface, self.fail_time = -1, 0.0
         self.log: list[tuple] = []
         self.log_cap = log_cap
+        self.renorm_logs: list[list[float]] = []
 
     # ---------------------------------------------------------- model calls
     def h(self, t, y) -> np.ndarray:
@@ -115,6 +116,8 @@ class _Twin:
             if not a < m < b:
                 m = 0.5 * (a + b)
             gm = self.g(i, k1, t, h, y, lo, m)
+            if gm == 0.0:   # on the surface: the crossing itself (regula falsi would stall on it)
+                return m
             if gm > 0:
                 a, ga = m, gm
                 if keep == -1:
@@ -220,11 +223,12 @@ class _Twin:
 
 
 def rk4(module, p, t0, t1, nsteps, y, phi, *, mode=0, saltation=True, budget=64, grazing_tol=1e-6,
-        record=False, log_cap=0):
+        record=False, log_cap=0, renorm=0):
     """Integrate like ``gs_rk4``.
 
     Returns ``(status, y, phi, samples, twin)``; ``twin`` carries the counts,
-    the event log and, on failure, the surface and time.
+    the event log, the renormalisation logs (``twin.renorm_logs``, ``renorm``
+    steps per interval) and, on failure, the surface and time.
     """
     c = _Twin(module, list(p), mode, saltation, budget, grazing_tol, log_cap)
     y = np.array(y, dtype=float)
@@ -287,4 +291,23 @@ def rk4(module, p, t0, t1, nsteps, y, phi, *, mode=0, saltation=True, budget=64,
             break
         if record:
             samples.append(y.copy())
+        if renorm and (k + 1) % renorm == 0:
+            phi = renormalise(phi, c.renorm_logs)
+            k1 = None
     return status, y, phi, (np.array(samples) if record and status == OK else None), c
+
+
+def renormalise(phi, logs: list) -> np.ndarray:
+    """``phi`` with its columns orthonormalised by modified Gram-Schmidt (as ``gs_renormalise``); appends the
+    logs of their norms to ``logs``."""
+    phi = np.array(phi, dtype=float)
+    out = []
+    for j in range(phi.shape[1]):
+        for i in range(j):
+            phi[:, j] -= (phi[:, i] @ phi[:, j]) * phi[:, i]
+        norm = math.sqrt(phi[:, j] @ phi[:, j])
+        out.append(math.log(norm) if norm > 0 else -math.inf)
+        if norm > 0:
+            phi[:, j] /= norm
+    logs.append(out)
+    return phi

@@ -6,8 +6,8 @@
  * call, never inside the step loop.
  *
  *   int gs_rk4 (const gs_model *m, double t0, double t1, int nsteps, double *y, const double *p,
- *               double *Phi, double *rec, double *elog, int elog_cap, int *side, const double *opt,
- *               double *info)
+ *               double *Phi, double *rec, double *logs, double *elog, int elog_cap, int *side,
+ *               const double *opt, double *info)
  *   int gs_dp45(same arguments; nsteps is the recording grid)
  *
  * Regions come from the surfaces. The integrator keeps one side per switching
@@ -37,18 +37,24 @@
  * Known time discontinuities (rate*t = offset + 2 pi k) are stepped to
  * exactly, and the stages next to them take the one-sided limits.
  *
- * Tabulated forcing. On gs_rk4's fixed grid, when the span covers more than
- * one forcing period, the grid fits the period and the excitations repeat
- * over it (checked at a few times), the excitations at each grid step's stage
- * times are computed once per span (in its first period) and read from the
- * table afterwards; steps split by an event or a time discontinuity compute
- * theirs directly.
+ * Tabulated forcing. On gs_rk4's fixed grid the excitations at each grid
+ * step's stage times are computed once and read from a table: over the first
+ * forcing period and reused in the later ones when the grid fits the period
+ * and the excitations repeat over it (checked at a few times), else over the
+ * span (up to GS_TABLE_SPAN steps). Steps split by an event or a time
+ * discontinuity compute theirs directly.
  *
  * The glide. Compiled in one unit with a model of at most 16 states (templates/c/unit.c), gs_rk4
  * runs the tabulated whole steps between events through a copy of its step loop whose arrays have
  * the model's size, kept in registers; it does the same arithmetic (bit-identical results, tested
  * with opt[GS_OPT_PLAIN] = 1, which turns it off) and hands every step that needs a look at a
  * surface back to the general loop.
+ *
+ * Renormalisation (Lyapunov exponents). With Phi and opt[GS_OPT_RENORM] = r > 0 (nsteps a multiple
+ * of r), the columns of Phi are orthonormalised (modified Gram-Schmidt, in order) at every r-th grid
+ * point, and the logs of the norms they had there written to logs (nsteps / r rows of n): Phi(t0) = Q
+ * (orthonormal) gives the Benettin/QR method's increments over each interval, saltation included,
+ * in one call.
  *
  * Phi (n x n, row-major), when not NULL, is integrated with Phi' = J Phi from
  * its given value. rec, when not NULL, receives the state at the nsteps+1
@@ -98,7 +104,8 @@
 #define GS_OPT_EVENTS_PER_STEP 4
 #define GS_OPT_GRAZING 5
 #define GS_OPT_PLAIN 6                 /* 1: every step through the general loop (no glide), for tests */
-#define GS_N_OPT 7
+#define GS_OPT_RENORM 7                /* grid steps per renormalisation of Phi; 0: none */
+#define GS_N_OPT 8
 
 /* info[]: what happened */
 #define GS_INFO_STATUS 0
@@ -134,7 +141,7 @@ typedef struct {
     const gs_model *m;
     const double *p;
     int n, ns, nn;                 /* nn = n*n when Phi is integrated, else 0 */
-    int mode, saltation, budget, plain;
+    int mode, saltation, budget, plain, renorm;
     double grazing_tol;
     long evals, glided;
     int events, grazing, step_events, stalls;
@@ -167,6 +174,7 @@ static int gs_open(gs_ctx *c, const gs_model *m, const double *p, double t0, con
     c->saltation = opt[GS_OPT_SALTATION] != 0.0;
     c->budget = (int)opt[GS_OPT_EVENTS_PER_STEP];
     c->plain = opt[GS_OPT_PLAIN] != 0.0;
+    c->renorm = opt[GS_OPT_RENORM] >= 1.0 && opt[GS_OPT_RENORM] <= 2147483647.0 ? (int)opt[GS_OPT_RENORM] : 0;
     c->grazing_tol = opt[GS_OPT_GRAZING];
     c->elog = elog;
     c->elog_cap = elog ? elog_cap : 0;
@@ -411,6 +419,7 @@ static double gs_root(gs_ctx *c, gs_stepper step, int i, double t, double h, con
         double m = (ga - gb) != 0.0 ? a + (b - a) * ga / (ga - gb) : 0.5 * (a + b);
         if (!(m > a && m < b)) m = 0.5 * (a + b);
         double gm = gs_g(c, step, i, t, h, y, lo, m);
+        if (gm == 0.0) return m;   /* on the surface: the crossing itself (regula falsi would stall on it) */
         if (gm > 0.0) { a = m; ga = gm; if (keep == -1) gb *= 0.5; keep = -1; }
         else { b = m; gb = gm; if (keep == 1) ga *= 0.5; keep = 1; }
     }
@@ -588,31 +597,57 @@ static double gs_nudge(double t, double h)
     return e > 0.25 * fabs(h) ? 0.0 : e;
 }
 
+/* ------------------------------------------------------------------ renormalisation */
+
+/* Orthonormalise the columns of Phi (n x n, row-major) in place by modified Gram-Schmidt; the log of
+ * each column's norm (after the projections) into out[0..n) */
+static void gs_renormalise(int n, double *Phi, double *out)
+{
+    for (int j = 0; j < n; ++j) {
+        for (int i = 0; i < j; ++i) {
+            double dot = 0.0;
+            for (int r = 0; r < n; ++r) dot += Phi[(size_t)r * n + i] * Phi[(size_t)r * n + j];
+            for (int r = 0; r < n; ++r) Phi[(size_t)r * n + j] -= dot * Phi[(size_t)r * n + i];
+        }
+        double norm = 0.0;
+        for (int r = 0; r < n; ++r) norm += Phi[(size_t)r * n + j] * Phi[(size_t)r * n + j];
+        norm = sqrt(norm);
+        out[j] = log(norm);
+        if (norm > 0.0)
+            for (int r = 0; r < n; ++r) Phi[(size_t)r * n + j] /= norm;
+    }
+}
+
 /* ------------------------------------------------------------------ the loops */
 
-/* Set up the table of excitations when it pays and is exact: more than one period on a grid that
- * fits it, with excitations that repeat over it. Returns a status (GS_NOMEM) or GS_OK. */
+/* Set up the table of excitations, one entry per stage time of each grid step (its start and middle):
+ * over one forcing period and reused in every later one when the grid fits the period and the
+ * excitations repeat over it; else over the span itself when it is at most GS_TABLE_SPAN steps (the
+ * table then costs two evaluations per step, where the stages would take four). Returns a status
+ * (GS_NOMEM) or GS_OK. */
+#define GS_TABLE_SPAN 16384
 static int gs_table_open(gs_ctx *c, double t0, double H, int nsteps)
 {
     const gs_model *m = c->m;
     double T = m->period(c->p);
     c->nex = m->n_excite;
-    if (c->nex < 1 || !(T > 0) || !isfinite(T)) return GS_OK;
-    double np = floor(T / H + 0.5);
-    if (np < 1 || np >= nsteps || fabs(np * H - T) > 1e-9 * H) return GS_OK;
-    int n_per = (int)np;
-    double *a = (double *)malloc(sizeof(double) * 2 * (size_t)c->nex), *b = a ? a + c->nex : NULL;
-    if (!a) return GS_NOMEM;
-    int periodic = 1;
-    for (int j = 0; j < 4 && periodic; ++j) {
-        double ta = t0 + (j + 0.3715) * T / 4;
-        GS_EXCITE(m, ta, c->p, a);
-        GS_EXCITE(m, ta + T, c->p, b);
-        for (int e = 0; e < c->nex; ++e)
-            if (!(fabs(a[e] - b[e]) <= 1e-11 * (1.0 + fabs(a[e])))) periodic = 0;
+    if (c->nex < 1) return GS_OK;
+    double np = T > 0 && isfinite(T) ? floor(T / H + 0.5) : 0.0;
+    int periodic = np >= 1 && np < nsteps && fabs(np * H - T) <= 1e-9 * H;
+    if (periodic) {
+        double *a = (double *)malloc(sizeof(double) * 2 * (size_t)c->nex), *b = a ? a + c->nex : NULL;
+        if (!a) return GS_NOMEM;
+        for (int j = 0; j < 4 && periodic; ++j) {
+            double ta = t0 + (j + 0.3715) * T / 4;
+            GS_EXCITE(m, ta, c->p, a);
+            GS_EXCITE(m, ta + T, c->p, b);
+            for (int e = 0; e < c->nex; ++e)
+                if (!(fabs(a[e] - b[e]) <= 1e-11 * (1.0 + fabs(a[e])))) periodic = 0;
+        }
+        free(a);
     }
-    free(a);
-    if (!periodic) return GS_OK;
+    int n_per = periodic ? (int)np : nsteps <= GS_TABLE_SPAN ? nsteps : 0;
+    if (!n_per) return GS_OK;
     c->tab = (double *)malloc(sizeof(double) * 2 * (size_t)n_per * c->nex);
     if (!c->tab) return GS_NOMEM;
     for (int k = 0; k < n_per; ++k) {
@@ -779,12 +814,14 @@ static int gs_glide(gs_ctx *c, double t0, double H, int k0, int kt, int kmax, do
 #endif
 
 int gs_rk4(const gs_model *m, double t0, double t1, int nsteps, double *y, const double *p,
-           double *Phi, double *rec, double *elog, int elog_cap, int *side, const double *opt, double *info)
+           double *Phi, double *rec, double *logs, double *elog, int elog_cap, int *side, const double *opt,
+           double *info)
 {
     gs_ctx c;
     int status = gs_open(&c, m, p, t0, y, Phi != NULL, opt, elog, elog_cap, side);
     if (status) return gs_finish(&c, status, info, side);
-    if (!(nsteps >= 1) || !isfinite(t0) || !isfinite(t1) || !(t1 > t0) || !gs_finite(y, c.n))
+    if (!(nsteps >= 1) || !isfinite(t0) || !isfinite(t1) || !(t1 > t0) || !gs_finite(y, c.n)
+        || (c.renorm && (!Phi || !logs || nsteps % c.renorm)))
         return gs_finish(&c, GS_BADARG, info, side);
     int n = c.n, nn = c.nn, ni = 0, next = 0, have_k1 = 0, have_h = 0;
     double H = (t1 - t0) / nsteps;
@@ -797,9 +834,15 @@ int gs_rk4(const gs_model *m, double t0, double t1, int nsteps, double *y, const
     for (int k = 0, kt = 0; k < nsteps && !status; ++k, kt = (kt + 1 == c.tab_n) ? 0 : kt + 1) {
 #ifdef GS_GLIDE
         if (have_k1 && (have_h || !c.ns) && (c.tab || m->n_excite == 0) && !at_jump && !c.plain && k < nsteps - 1) {
-            int done = gs_glide(&c, t0, H, k, kt, nsteps - 2, next < ni ? instants[next] : INFINITY, y, Phi, rec);
+            int last = c.renorm ? (k / c.renorm + 1) * c.renorm - 1 : nsteps;   /* an interval's last step */
+            int done = gs_glide(&c, t0, H, k, kt, last < nsteps - 2 ? last : nsteps - 2,
+                                next < ni ? instants[next] : INFINITY, y, Phi, rec);
             k += done;
             if (c.tab) kt = (int)((kt + (long)done) % c.tab_n);
+            if (done && c.renorm && k % c.renorm == 0) {
+                gs_renormalise(n, Phi, logs + (size_t)(k / c.renorm - 1) * n);
+                have_k1 = 0;   /* J Phi at the step's start is J of the old Phi */
+            }
         }
 #endif
         double t = t0 + k * H, tend = (k == nsteps - 1) ? t1 : t0 + (k + 1) * H;
@@ -856,6 +899,10 @@ int gs_rk4(const gs_model *m, double t0, double t1, int nsteps, double *y, const
             t = tb;
         }
         if (rec && !status) memcpy(rec + (size_t)(k + 1) * n, y, sizeof(double) * n);
+        if (c.renorm && !status && (k + 1) % c.renorm == 0) {
+            gs_renormalise(n, Phi, logs + (size_t)((k + 1) / c.renorm - 1) * n);
+            have_k1 = 0;
+        }
     }
     free(instants);
     info[GS_INFO_STEPS] = nsteps;
@@ -863,16 +910,17 @@ int gs_rk4(const gs_model *m, double t0, double t1, int nsteps, double *y, const
 }
 
 int gs_dp45(const gs_model *m, double t0, double t1, int nsteps, double *y, const double *p,
-           double *Phi, double *rec, double *elog, int elog_cap, int *side, const double *opt, double *info)
+           double *Phi, double *rec, double *logs, double *elog, int elog_cap, int *side, const double *opt,
+           double *info)
 {
     gs_ctx c;
     int status = gs_open(&c, m, p, t0, y, Phi != NULL, opt, elog, elog_cap, side);
     if (status) return gs_finish(&c, status, info, side);
     double rtol = opt[GS_OPT_RTOL], atol = opt[GS_OPT_ATOL];
     if (!(nsteps >= 1) || !isfinite(t0) || !isfinite(t1) || !(t1 > t0) || !gs_finite(y, c.n) || !(rtol > 0)
-        || !(atol > 0) || c.mode != 0)
+        || !(atol > 0) || c.mode != 0 || (c.renorm && (!Phi || !logs || nsteps % c.renorm)))
         return gs_finish(&c, GS_BADARG, info, side);
-    int n = c.n, nn = c.nn, ni = 0, next = 0, have_k1 = 0, have_h = 0, accepted = 0, irec = 1;
+    int n = c.n, nn = c.nn, ni = 0, next = 0, have_k1 = 0, have_h = 0, accepted = 0, irec = 1, ir = 1;
     double *instants = gs_instants(m, p, t0, t1, &ni);
     if (ni < 0) return gs_finish(&c, GS_NOMEM, info, side);
     int at_jump = ni > 0 && instants[0] == t0;
@@ -882,8 +930,11 @@ int gs_dp45(const gs_model *m, double t0, double t1, int nsteps, double *y, cons
     while (t < t1) {
         while (next < ni && instants[next] <= t) next++;
         int has_jump = next < ni;
-        double limit = has_jump ? instants[next] : t1;
-        int to_limit = t + h >= limit, to_jump = to_limit && has_jump;
+        /* the next stop: a time discontinuity, a renormalisation (grid point ir * renorm) or t1 */
+        double tr = !c.renorm || (long)ir * c.renorm >= nsteps ? t1 : t0 + (double)ir * c.renorm * G;
+        double limit = has_jump && instants[next] < tr ? instants[next] : tr, wanted = h;
+        int to_limit = t + h >= limit, to_jump = to_limit && has_jump && instants[next] <= limit;
+        int to_renorm = to_limit && c.renorm && limit == tr;
         if (to_limit) h = limit - t;
         /* a step below rounding of t underflows, unless it is all that is left to the limit */
         if (!(h >= 1e-14 * (1.0 + fabs(t))) && !(to_limit && h > 0.0)) { status = GS_UNDERFLOW; c.fail_time = t; break; }
@@ -939,6 +990,12 @@ int gs_dp45(const gs_model *m, double t0, double t1, int nsteps, double *y, cons
         at_jump = to_jump;
         t = tb;
         h *= fmin(5.0, fmax(0.2, 0.9 * pow(e > 1e-300 ? e : 1e-300, -0.2)));
+        if (to_renorm) {   /* on from the step the controller wanted before the stop */
+            gs_renormalise(n, Phi, logs + (size_t)(ir - 1) * n);
+            ir++;
+            have_k1 = 0;
+            h = fmax(h, wanted);
+        }
     }
     if (rec && !status) memcpy(rec + (size_t)nsteps * n, y, sizeof(double) * n);
     free(instants);

@@ -93,36 +93,41 @@ def test_tangent_and_two_trajectory_agree_on_a_chaotic_gear_attractor_and_droppi
     """neither_shaft, contact-only damping: the gate makes the field jump at separation, S != I.
 
     At zeta = 0.2, omega = 1.15 the attractor is chaotic. With the saltation
-    matrices the tangent estimate equals the two-trajectory one within their
-    errors; without them it is off by more than two combined errors, and on
-    the same trajectory the bias is more than five times its own error.
+    matrices the tangent estimate equals the two-trajectory one within two
+    combined errors (the two follow trajectories that part by rounding, so the
+    estimates are independent); without them it is off by more than three, and on
+    the same trajectory (the tangent runs with and without saltation integrate
+    the state alike) the bias is more than five times its own error.
     """
     s = gear("neither_shaft", (("mesh_damping", "contact"),)).with_params(zeta=0.2, omega=1.15)
-    run = LyapunovSettings(transient=500, duration=2000)
+    run = LyapunovSettings(transient=500, duration=4000)
     tangent = lyapunov(s, lyap=run)
-    two = lyapunov(s, lyap=LyapunovSettings(transient=500, duration=2000, method="two-trajectory"))
+    two = lyapunov(s, lyap=LyapunovSettings(transient=500, duration=4000, method="two-trajectory"))
     wrong = lyapunov(s, settings=gearsym.Settings(saltation=False), lyap=run)
     assert tangent.lambda1 > 5 * tangent.lambda1_error    # chaotic
     combined = math.hypot(tangent.lambda1_error, two.lambda1_error)
-    assert abs(tangent.lambda1 - two.lambda1) <= combined
+    assert abs(tangent.lambda1 - two.lambda1) <= 2 * combined
     assert wrong.saltation is False and tangent.saltation is True
-    assert abs(wrong.lambda1 - two.lambda1) > 2 * combined
+    assert abs(wrong.lambda1 - two.lambda1) > 3 * combined
     # on the same trajectory the difference is measured per interval; without saltation it is systematic
     T = s.forcing_period
 
     def per_interval(r):
         total = r.running[:, 0] * T * np.arange(1, len(r.running) + 1)
         return np.diff(np.concatenate([[0.0], total]))[:, None]
-    bias, bias_error = block_statistics(per_interval(wrong) - per_interval(two), T, 20)
+    np.testing.assert_array_equal(wrong.final_state, tangent.final_state)
+    bias, bias_error = block_statistics(per_interval(wrong) - per_interval(tangent), T, 20)
     assert bias[0] > 5 * bias_error[0]
 
 
 def test_tangent_and_two_trajectory_agree_on_a_chaotic_ode_model():
+    """The two methods follow trajectories that part by rounding (the tangent method runs many periods per
+    integrator call), so their estimates are independent: they must agree within two combined errors."""
     s = ode("deadzone_oscillator").with_params(omega=1.2)
-    a = lyapunov(s, lyap=LyapunovSettings(transient=200, duration=1000))
-    b = lyapunov(s, lyap=LyapunovSettings(transient=200, duration=1000, method="two-trajectory"))
+    a = lyapunov(s, lyap=LyapunovSettings(transient=200, duration=4000))
+    b = lyapunov(s, lyap=LyapunovSettings(transient=200, duration=4000, method="two-trajectory"))
     assert a.lambda1 > 5 * a.lambda1_error
-    assert abs(a.lambda1 - b.lambda1) <= math.hypot(a.lambda1_error, b.lambda1_error)
+    assert abs(a.lambda1 - b.lambda1) <= 2 * math.hypot(a.lambda1_error, b.lambda1_error)
 
 
 # --- the pieces, and what is refused --------------------------------------------------------------------

@@ -25,24 +25,28 @@ from tests import scenarios
 _P, _I = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
 
 
-def run(system, y0, periods: int, *, plain: bool, variational: bool, steps: int = 256, log: int = 4096):
-    """``gs_rk4`` over ``periods`` forcing periods in one call; the outputs and ``info``."""
+def run(system, y0, periods: int, *, plain: bool, variational: bool, steps: int = 256, log: int = 4096,
+        renorm: int = 0):
+    """``gs_rk4`` over ``periods`` forcing periods in one call; the outputs (renormalisation logs last) and ``info``."""
     n = system.n_state
     y = np.array(y0, dtype=float)
     phi = np.eye(n) if variational else None
     rec = np.empty((periods * steps + 1, n))
     elog = np.empty((log, 3 + n))
+    logs = np.empty((periods * steps // renorm, n)) if renorm else None
     side = np.zeros(max(len(system.switching_names), 1), dtype=np.intc)
     opt = np.zeros(st.N_OPT)
-    opt[[st.OPT_SALTATION, st.OPT_EVENTS_PER_STEP, st.OPT_GRAZING, st.OPT_PLAIN]] = [1.0, 64, 1e-6, float(plain)]
+    opt[[st.OPT_SALTATION, st.OPT_EVENTS_PER_STEP, st.OPT_GRAZING, st.OPT_PLAIN, st.OPT_RENORM]] = [
+        1.0, 64, 1e-6, float(plain), renorm]
     info = np.zeros(st.N_INFO)
     lib = system.library
     status = lib.lib.gs_rk4(lib.table_ptr, 0.0, periods * system.forcing_period, periods * steps,
                             y.ctypes.data_as(_P), system.p.ctypes.data_as(_P),
                             None if phi is None else phi.ctypes.data_as(_P), rec.ctypes.data_as(_P),
-                            elog.ctypes.data_as(_P), log, side.ctypes.data_as(_I), opt.ctypes.data_as(_P),
+                            None if logs is None else logs.ctypes.data_as(_P), elog.ctypes.data_as(_P), log,
+                            side.ctypes.data_as(_I), opt.ctypes.data_as(_P),
                             info.ctypes.data_as(_P))
-    return status, y, phi, rec, elog[: int(info[st.INFO_LOGGED])], info
+    return status, y, phi, rec, elog[: int(info[st.INFO_LOGGED])], info, logs
 
 
 def start(system, periods: int = 30):
@@ -87,3 +91,17 @@ def test_the_glide_stops_at_time_discontinuities():
     np.testing.assert_array_equal(fast[1], slow[1])
     np.testing.assert_array_equal(fast[2], slow[2])
     assert 0 < fast[5][st.INFO_GLIDED] < 20 * 256
+
+
+@pytest.mark.parametrize("renorm", [256, 64, 7 * 256], ids=["every-period", "quarter-periods", "every-7"])
+def test_renormalising_inside_the_glide_gives_the_general_loops_numbers(renorm):
+    """The glide stops at each renormalisation; the general loop renormalises where a crossing took its last
+    step. Both must give the same logs and basis to the bit, with crossings on many interval ends."""
+    system = scenarios.gear("neither_shaft", (("mesh_damping", "contact"),)).with_params(zeta=0.2, omega=1.15)
+    y0 = start(system)
+    fast = run(system, y0, 70, plain=False, variational=True, renorm=renorm)
+    slow = run(system, y0, 70, plain=True, variational=True, renorm=renorm)
+    assert fast[0] == slow[0] == st.OK and fast[5][st.INFO_GLIDED] > 0
+    np.testing.assert_array_equal(fast[6], slow[6])
+    np.testing.assert_array_equal(fast[2], slow[2])
+    assert np.all(np.isfinite(fast[6]))
