@@ -81,7 +81,8 @@ def _targets(results: dict, matched: dict) -> list[str]:
     lam_fast, lam_jit = _lambda1_pair(results)
     two = next(d for d in results["diagram"] if d["workers"] == 2)
     carried = results["carried"]
-    carried_ratio = carried["seconds"] / carried["periods"] * 1e3 / floor
+    carried_ratio = carried["seconds"] / carried["floor_seconds"] if "floor_seconds" in carried else \
+        carried["seconds"] / carried["periods"] * 1e3 / floor
     plane = results["plane"]
     speedup = plane["workers_1_seconds"] / plane["workers_2_seconds"]
     cached = [s for s in results.get("startup", []) if s["model"] == "micro_segment" and s["phase"] == "cached"]
@@ -234,8 +235,13 @@ def _sweeps(results: dict) -> list[str]:
                      f"{_ratio(per / floor)} |")
     c = results["carried"]
     per = c["seconds"] / c["periods"] * 1e3
+    against = c["seconds"] / c["floor_seconds"] if "floor_seconds" in c else per / floor
     lines.append(f"| up-sweep, state carried (serial, `gearsym.bifurcation_diagram`, no settling or tangent run) | "
-                 f"{c['points']} | {c['seconds']:.2f} | {per:.4g} | {_ratio(per / floor)} |")
+                 f"{c['points']} | {c['seconds']:.2f} | {per:.4g} | {_ratio(against)} |")
+    if "floor_seconds" in c:
+        lines += ["", f"The up-sweep's ratio is to the floor run over the same values and periods with its state "
+                  f"carried too ({c['floor_seconds']:.2f} s), the two timed in turn, best of three each; the other "
+                  "rows' ratios are to the floor's time per period at omega = 1.3."]
     p = results["plane"]
     lines += ["", f"A parameter plane (`quantity = lambda1`, {p['points']} points, {p['periods_per_point']} periods "
               f"each): `--workers 1` {p['workers_1_seconds']:.2f} s, `--workers 2` {p['workers_2_seconds']:.2f} s, "

@@ -36,7 +36,7 @@ BENCH_OPTIONS = {"mesh_damping": "contact", "backlash_origin": "contact", "backl
 BENCH_PARAMS = {"eta": 7.0, "omega": 1.3}
 MODELS = {"neither_shaft": (BENCH_OPTIONS, BENCH_PARAMS), "both_shafts": ({}, {}), "micro_segment": ({}, {})}
 STEPS = 1024
-COARSE_STEPS = (256, 128)
+COARSE_STEPS = (256, 128, 96)
 LAMBDA1_STEPS = (1024, 256)
 ERROR_PERIODS = 10
 REFERENCE_STEPS = 16384
@@ -184,11 +184,24 @@ def carried_sweep(points: int) -> dict:
     system = bench_system()
     ss = SweepSettings(transient=500, record=100, lyapunov_periods=0, settle=0)
     step = 2.0 / (points - 1)
-    start = time.perf_counter()
-    table = bifurcation_diagram(system, start=0.5, stop=2.5, step=step, sweep="up", settings=Settings(steps=STEPS),
-                                ss=ss)
-    seconds = time.perf_counter() - start
-    return {"points": len(table.points), "seconds": seconds, "periods": len(table.points) * 600}
+    floor = peers.Floor()
+
+    def ours():
+        return bifurcation_diagram(system, start=0.5, stop=2.5, step=step, sweep="up",
+                                   settings=Settings(steps=STEPS), ss=ss)
+
+    def theirs():   # the floor over the same values and periods, its state carried too
+        y = np.zeros(2)
+        for p in ours_values:
+            y = floor.run(system.with_params(omega=float(p)).params, y, 600, STEPS)
+
+    ours_values = [p.value for p in ours().points]
+    seconds, floor_seconds = [], []
+    for _ in range(3):   # interleaved, so that both see the same machine
+        seconds.append(best(ours, 1))
+        floor_seconds.append(best(theirs, 1))
+    return {"points": len(ours_values), "seconds": min(seconds), "floor_seconds": min(floor_seconds),
+            "periods": len(ours_values) * 600}
 
 
 def plane_workers(quick: bool) -> dict:
@@ -196,7 +209,7 @@ def plane_workers(quick: bool) -> dict:
     from gearsym.engine.executor import Executor
 
     system = bench_system()
-    x, y = Axis("omega", 0.6, 2.4, 6 if quick else 12), Axis("zeta", 0.03, 0.15, 3 if quick else 6)
+    x, y = Axis("omega", 0.6, 2.4, 6 if quick else 24), Axis("zeta", 0.03, 0.15, 3 if quick else 12)
     plane = PlaneSettings(quantity="lambda1", transient=200, record=50, max_period=8)
     out = {}
     results = {}
