@@ -69,6 +69,7 @@ _EXPORTS: dict[str, str] = {
     "SurfaceSection": "gearsym.analysis.poincare",
     "PlaneSection": "gearsym.analysis.poincare",
     "lyapunov": "gearsym.analysis.lyapunov",
+    "tangent_run": "gearsym.analysis.lyapunov",
     "LyapunovSettings": "gearsym.analysis.lyapunov",
     "LyapunovResult": "gearsym.analysis.lyapunov",
     "classify": "gearsym.analysis.classify",

@@ -230,8 +230,13 @@ def tangent_run(system: System, y, basis: np.ndarray, *, intervals: int, dt: flo
     >>> np.round(logs.sum(axis=0) / (50 * T), 3).tolist()   # -zeta twice (zeta = 0.1)
     [-0.1, -0.1]
     """
+    problems: list[str] = []
+    check_fields(problems, {"intervals": intervals, "steps": steps, "dt": dt},
+                 {"intervals": ("whole", 1, MAX_INTERVALS), "steps": ("whole", 1, 2**31 - 1), "dt": ("positive",)})
+    if problems:
+        raise SettingsError(problems)
     logs = np.empty((intervals, system.n_state))
-    y = np.asarray(y, dtype=float)
+    y = start_state(system, y)
     if system.library.n_time_events:
         for i in range(intervals):
             y, M, _ = periodic_flow(system, y, 0.0, dt, steps=steps, settings=settings, variational=True)

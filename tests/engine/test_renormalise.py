@@ -88,3 +88,12 @@ def test_bad_renormalisation_requests_are_refused():
         flow(s, [0.0, 0.0], 0.0, T, steps=100, variational=True, tangent=[[1.0, 0.0]])
     with pytest.raises(SettingsError, match="tangent .* needs variational=True"):
         flow(s, [0.0, 0.0], 0.0, T, steps=100, tangent=np.eye(2))
+
+
+def test_tangent_run_refuses_bad_arguments_with_one_line_each():
+    s = scenarios.ode("deadzone_oscillator")
+    with pytest.raises(SettingsError, match=r"(?s)intervals must be a whole number.*dt must be a positive finite"):
+        gearsym.tangent_run(s, [0.0, 0.0], np.eye(2), intervals=0, dt=float("nan"), steps=16,
+                            settings=gearsym.Settings())
+    with pytest.raises(gearsym.errors.ParameterError, match="the start state must be 2 real numbers"):
+        gearsym.tangent_run(s, [0.0, "a"], np.eye(2), intervals=2, dt=1.0, steps=16, settings=gearsym.Settings())
