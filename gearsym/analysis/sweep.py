@@ -33,7 +33,7 @@ from gearsym.analysis.shooting import forcing_period_of
 from gearsym.compile.system import System
 from gearsym.engine.executor import Executor
 from gearsym.engine.integrate import CHUNK_STEPS, flow
-from gearsym.engine.settings import Settings, check_fields
+from gearsym.engine.settings import Settings, check_fields, check_types
 from gearsym.engine.simulate import periodic_flow
 from gearsym.errors import (AperiodicForcingError, IntegrationError, Interrupted, ParameterError, SettingsError,
                             UnforcedModelError)
@@ -408,10 +408,11 @@ def bifurcation_diagram(system: System, *, param: str = "omega", start: float, s
     >>> [(round(p.value, 6), p.label) for p in table.points]
     [(0.8, 'period-1'), (0.9, 'period-1'), (1.0, 'period-1')]
     """
-    for name, value, kind in (("settings", settings, Settings), ("ss", ss, SweepSettings),
-                              ("cs", cs, ClassifySettings)):
-        if not isinstance(value, kind):
-            raise SettingsError(f"{name} must be a {kind.__name__} value, not {value!r}")
+    problems: list[str] = []
+    check_types(problems, [("settings", settings, Settings), ("ss", ss, SweepSettings),
+                           ("cs", cs, ClassifySettings), ("executor", executor, (Executor, None))])
+    if problems:
+        raise SettingsError(problems)
     values = _check(system, param, start, stop, step, sweep)
     y_start = start_state(system, y0)
     done: list[SweepPoint] = []

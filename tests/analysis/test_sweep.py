@@ -163,6 +163,9 @@ def test_parameter_values_include_the_end_within_rounding():
     ({"sweep": "sideways"}, SettingsError, "sweep = 'sideways' is not one of up, down, both"),
     ({"stop": 0.5}, SettingsError, "the range must not be empty"),
     ({"ss": "fast"}, SettingsError, "ss must be a SweepSettings value"),
+    ({"settings": 1, "cs": None, "executor": 2}, SettingsError,
+     "(?s)3 problems.*settings must be a Settings value.*cs must be a ClassifySettings value.*executor must be an "
+     "Executor value"),
 ])
 def test_bad_sweeps_are_refused(kwargs, error, match):
     args = {"param": "omega", "start": 0.5, "stop": 1.0, "step": 0.1} | kwargs
