@@ -359,15 +359,6 @@ def build_kernel(
     constant_symbols = set(eq.params) | {c.symbol for c in constants}
     hoist = _Hoister(constant_symbols)
 
-    # ---- excitations
-    ex_defs, harmonics = _harmonics([code(e.definition) for e in timed])
-    ex_defs = [hoist(e) for e in ex_defs]
-    excite_angles: list[tuple[str, sp.Expr]] = []
-    if harmonics:
-        excite_angles, angles = _cse([hoist(h.angle) for h in harmonics], "_a")
-        harmonics = [Harmonics(h.index, angle, h.top) for h, angle in zip(harmonics, angles)]
-    excite, ex_out = _inline_products(*_cse(ex_defs, "_v"))
-
     # ---- mesh laws: placeholders f_j(delta), g_j(delta) become the scalars _f_<mesh>, _g_<mesh>
     scalars, law_statements, laws = {}, [], []
     surface = {s: k for k, (s, _) in enumerate(switching)}
@@ -388,6 +379,26 @@ def build_kernel(
 
     fields = [hoist(code(strip_laws(f))) for f in (rhs if rhs is not None else eq.rhs)]
     ys = list(eq.states)
+    excitations = [(e.symbol, code(e.definition)) for e in timed]
+    notes = dict(notes or {})
+    if not timed:   # a model written as equations: its time terms become excitations, tabulated on a fixed grid
+        late = set(ys) | {sp.Symbol(f"_side[{k}]", real=True) for k in range(len(switching))}
+        fields, excitations = _time_terms(fields, t, late)
+        if excitations:
+            notes["excite"] = tuple(notes.get("excite", ())) + tuple(
+                f"{symbol} = {definition}   (a time term of the equations)" if len(str(definition)) <= 240
+                else f"{symbol}: a time term of the equations ({len(str(definition))} characters)"
+                for symbol, definition in excitations)
+
+    # ---- excitations
+    ex_defs, harmonics = _harmonics([d for _, d in excitations])
+    ex_defs = [hoist(e) for e in ex_defs]
+    excite_angles: list[tuple[str, sp.Expr]] = []
+    if harmonics:
+        excite_angles, angles = _cse([hoist(h.angle) for h in harmonics], "_a")
+        harmonics = [Harmonics(h.index, angle, h.top) for h, angle in zip(harmonics, angles)]
+    excite, ex_out = _inline_products(*_cse(ex_defs, "_v"))
+
     jac = sp.Matrix(fields).jacobian(sp.Matrix(ys))
     for (F, S), law in zip(slopes, eq.laws):
         ddelta = sp.Matrix([code(law.deflection)]).jacobian(sp.Matrix(ys))
@@ -456,7 +467,7 @@ def build_kernel(
     for block in profiles:
         sources |= {nm: f"_p[{block.slot + i}]" for i, nm in enumerate(block.names)}
     sources |= {d.name: f"_p[{d.slot}]" for d in derived}
-    sources |= {e.symbol.name: f"_ex[{k}]" for k, e in enumerate(timed)}
+    sources |= {symbol.name: f"_ex[{k}]" for k, (symbol, _) in enumerate(excitations)}
     order = list(sources)
 
     def aliases(exprs, *, exclude=()):
@@ -494,7 +505,7 @@ def build_kernel(
         param_names=tuple(s.name for s in eq.params),
         derived=tuple(derived),
         profiles=tuple(profiles),
-        excitation_names=tuple(e.symbol.name for e in timed),
+        excitation_names=tuple(symbol.name for symbol, _ in excitations),
         prepare=tuple(prepare),
         excite_angles=tuple(excite_angles),
         harmonics=tuple(harmonics),
@@ -516,8 +527,45 @@ def build_kernel(
         period=None if period is None else code(period),
         events=tuple(events),
         aliases=alias_map,
-        notes=dict(notes or {}),
+        notes=notes,
     )
+
+
+def _time_terms(exprs, t: sp.Symbol, late: set) -> tuple[list[sp.Expr], list[tuple[sp.Symbol, sp.Expr]]]:
+    """Name the largest subexpressions of ``exprs`` that depend on ``t`` but on none of ``late`` (the states and
+    the sides) ``_x0, _x1, ...``: the time terms of a model written as equations, so that the integrators can
+    tabulate them like a gear train's excitations. Returns the new expressions and ``(symbol, definition)``.
+
+    Examples
+    --------
+    >>> t, x, F, w = sp.symbols("t x F w", real=True)
+    >>> new, terms = _time_terms([-x + F * sp.cos(w * t) + 2 * x * sp.sin(t)], t, {x})
+    >>> new, terms
+    ([_x0 + _x1*x - x], [(_x0, F*cos(t*w)), (_x1, 2*sin(t))])
+    """
+    named: dict[sp.Expr, sp.Symbol] = {}
+
+    def name(e):
+        if e not in named:
+            named[e] = sp.Symbol(f"_x{len(named)}", real=True)
+        return named[e]
+
+    def walk(e):
+        if not e.args or not isinstance(e, sp.Basic):
+            return e
+        free = e.free_symbols
+        if t not in free:
+            return e
+        if isinstance(e, sp.Expr) and not free & late and not isinstance(e, sp.Symbol):
+            return name(e)
+        if isinstance(e, (sp.Add, sp.Mul)):   # the time-only terms (factors) together, as one
+            pure = [a for a in e.args if not a.free_symbols & late]
+            if len(pure) > 1 and any(t in a.free_symbols for a in pure):
+                return e.func(name(e.func(*pure)), *[walk(a) for a in e.args if a.free_symbols & late])
+        return e.func(*[walk(a) for a in e.args])
+
+    out = [walk(sp.sympify(e)) for e in exprs]
+    return out, [(symbol, definition) for definition, symbol in named.items()]
 
 
 def _inline_products(temps, outputs):

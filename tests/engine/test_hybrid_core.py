@@ -27,13 +27,16 @@ ODE = ROOT / "tests" / "data" / "ode"
 
 
 def _cases():
+    """(model, field, surfaces, start of the shooting): the dead-zone oscillator at omega = 0.8 has unstable
+    period-1 orbits beside its stable one and a long irregular transient from rest, so its shooting starts near
+    the stable orbit (the reference orbit is found from the same start, independently)."""
     gate = gearsym.derive(ODE / "gate_oscillator.toml")
     dead = gearsym.derive(ODE / "deadzone_oscillator.toml")
     p, q = gate.params, dead.params
     return {
-        "gate": (gate, gate_field(p["c"], p["F"], p["omega"]), [lambda t, y: y[0]]),
+        "gate": (gate, gate_field(p["c"], p["F"], p["omega"]), [lambda t, y: y[0]], None),
         "deadzone": (dead, deadzone_field(q["zeta"], q["b"], q["Fm"], q["F"], q["omega"]),
-                     [lambda t, y: y[0] - q["b"], lambda t, y: y[0] + q["b"]]),
+                     [lambda t, y: y[0] - q["b"], lambda t, y: y[0] + q["b"]], [0.8, 2.7]),
     }
 
 
@@ -43,9 +46,9 @@ CASES = _cases()
 @pytest.mark.parametrize("backend", ["c", "python"])
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_monodromy_and_multipliers_match_an_event_located_reference(case, backend):
-    model, field, surfaces = CASES[case]
+    model, field, surfaces, start = CASES[case]
     system = model.compile(backend=backend)
-    orbit = shoot(system)
+    orbit = shoot(system, start)
     assert orbit.converged and orbit.stable
     T = system.forcing_period
     y_ref, lam_ref = reference_orbit(field, surfaces, T, orbit.state)
@@ -56,7 +59,7 @@ def test_monodromy_and_multipliers_match_an_event_located_reference(case, backen
 
 
 def test_without_saltation_the_gate_monodromy_is_wrong():
-    model, field, surfaces = CASES["gate"]
+    model, field, surfaces, _ = CASES["gate"]
     system = model.compile(backend="c")
     orbit = shoot(system)
     T = system.forcing_period
