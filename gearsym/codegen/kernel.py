@@ -359,6 +359,10 @@ def build_kernel(
     constant_symbols = set(eq.params) | {c.symbol for c in constants}
     hoist = _Hoister(constant_symbols)
 
+    # ---- excitations (a model written as equations gets its own below, from its time terms)
+    excitations = [(e.symbol, code(e.definition)) for e in timed]
+    excite_angles, harmonics, excite, ex_out = _excite_block([d for _, d in excitations], hoist)
+
     # ---- mesh laws: placeholders f_j(delta), g_j(delta) become the scalars _f_<mesh>, _g_<mesh>
     scalars, law_statements, laws = {}, [], []
     surface = {s: k for k, (s, _) in enumerate(switching)}
@@ -379,7 +383,6 @@ def build_kernel(
 
     fields = [hoist(code(strip_laws(f))) for f in (rhs if rhs is not None else eq.rhs)]
     ys = list(eq.states)
-    excitations = [(e.symbol, code(e.definition)) for e in timed]
     notes = dict(notes or {})
     if not timed:   # a model written as equations: its time terms become excitations, tabulated on a fixed grid
         late = set(ys) | {sp.Symbol(f"_side[{k}]", real=True) for k in range(len(switching))}
@@ -389,15 +392,7 @@ def build_kernel(
                 f"{symbol} = {definition}   (a time term of the equations)" if len(str(definition)) <= 240
                 else f"{symbol}: a time term of the equations ({len(str(definition))} characters)"
                 for symbol, definition in excitations)
-
-    # ---- excitations
-    ex_defs, harmonics = _harmonics([d for _, d in excitations])
-    ex_defs = [hoist(e) for e in ex_defs]
-    excite_angles: list[tuple[str, sp.Expr]] = []
-    if harmonics:
-        excite_angles, angles = _cse([hoist(h.angle) for h in harmonics], "_a")
-        harmonics = [Harmonics(h.index, angle, h.top) for h, angle in zip(harmonics, angles)]
-    excite, ex_out = _inline_products(*_cse(ex_defs, "_v"))
+            excite_angles, harmonics, excite, ex_out = _excite_block([d for _, d in excitations], hoist)
 
     jac = sp.Matrix(fields).jacobian(sp.Matrix(ys))
     for (F, S), law in zip(slopes, eq.laws):
@@ -529,6 +524,19 @@ def build_kernel(
         aliases=alias_map,
         notes=notes,
     )
+
+
+def _excite_block(defs: list[sp.Expr], hoist) -> tuple[list, list[Harmonics], list, list]:
+    """The statements of ``excite`` for the excitation definitions ``defs``: the harmonics' angles, the
+    harmonics, the temporaries and the outputs."""
+    ex_defs, harmonics = _harmonics(defs)
+    ex_defs = [hoist(e) for e in ex_defs]
+    excite_angles: list[tuple[str, sp.Expr]] = []
+    if harmonics:
+        excite_angles, angles = _cse([hoist(h.angle) for h in harmonics], "_a")
+        harmonics = [Harmonics(h.index, angle, h.top) for h, angle in zip(harmonics, angles)]
+    excite, ex_out = _inline_products(*_cse(ex_defs, "_v"))
+    return excite_angles, harmonics, excite, ex_out
 
 
 def _time_terms(exprs, t: sp.Symbol, late: set) -> tuple[list[sp.Expr], list[tuple[sp.Symbol, sp.Expr]]]:
