@@ -87,12 +87,15 @@ def _common(p: argparse.ArgumentParser, *, coordinate: bool = True) -> None:
 def _build(args, *, forced: bool, param: str | None = None, ends=()):
     """The compiled system with ``--set`` applied, and ``--y0``/``--coordinate`` checked against it."""
     from gearsym.derive.pipeline import derive
-    from gearsym.errors import UsageError
+    from gearsym.errors import ParameterError, UsageError
 
     model = derive(args.model, options=args.option)
     system = model.compile(backend="c")
-    system = v.configure(system, args.set, param=param, ends=ends) if forced else system.with_params(**args.set)
-    problems = []
+    problems: list[str] = []
+    try:
+        system = v.configure(system, args.set, param=param, ends=ends) if forced else system.with_params(**args.set)
+    except ParameterError as err:   # reported together with the problems below
+        problems += err.problems
     if args.y0 is not None and len(args.y0) != system.n_state:
         problems.append(f"--y0 needs {system.n_state} numbers ({', '.join(system.state_names)}), not {len(args.y0)}")
     coordinate = 0

@@ -121,3 +121,12 @@ def test_a_bifurcation_figure_that_cannot_be_written_keeps_the_table(tmp_path, c
     err = capsys.readouterr().err
     assert code == 2 and "no space left on device" in err and f"written all the same: {out}" in err
     assert out.exists() and not (tmp_path / "d.png").exists()
+
+
+def test_set_y0_and_coordinate_problems_are_reported_together(capsys):
+    code = main(["poincare", "neither_shaft", "--set", "omega=-1", "--y0", "1,2,3", "--coordinate", "zz"])
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in err
+    assert "3 problems" in err
+    for needle in ("omega = -1.0 must be positive", "--y0 needs 2 numbers", "--coordinate 'zz' is not a state"):
+        assert needle in err
