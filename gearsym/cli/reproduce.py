@@ -152,10 +152,9 @@ def run_reproduce(args) -> int:
         written = [write_report(papers, out, out / "reproduction.md", figures_dir=out / "figures" / "report")]
         if args.doc:
             written.append(write_report(papers, out, DOC_PAGE, figures_dir=DOC_FIGURES))
-    if interrupted:
-        _say(f"gearsym: interrupted; the finished jobs are kept in {printable(out)} and the report says what is "
-             f"missing ({', '.join(printable(p) for p in written)}); rerun the same command to resume")
-        raise Interrupted("interrupted")
+    if interrupted:   # one line, printed by the command line's handler
+        raise Interrupted(f"interrupted; the finished jobs are kept in {printable(out)} and the report says what is "
+                          f"missing ({', '.join(printable(p) for p in written)}); rerun the same command to resume")
     for path in written:
         _say(f"wrote {printable(path)}")
     if deferred.received:

@@ -256,3 +256,19 @@ def test_doc_refuses_a_folder_that_is_not_the_gearsym_repository(tmp_path, monke
     err = capsys.readouterr().err
     assert "run it from the root of the gearsym repository" in err and "Traceback" not in err
     assert not (tmp_path / "docs" / "reproduction.md").exists()
+
+
+def test_an_interrupted_reproduce_says_so_once_and_keeps_the_report(tmp_path, capsys, monkeypatch):
+    import gearsym.reproduce.run as run_module
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(run_module, "run_paper", interrupted)
+    out = tmp_path / "out"
+    code = main(["reproduce", "aihara2022", "--quick", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 130 and "Traceback" not in err
+    lines = [line for line in err.splitlines() if "interrupted" in line]
+    assert len(lines) == 1 and lines[0].startswith("gearsym: interrupted; the finished jobs are kept in")
+    assert (out / "reproduction.md").is_file()
