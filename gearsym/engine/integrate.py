@@ -219,7 +219,7 @@ def _tangent(tangent, n: int, variational: bool) -> np.ndarray | None:
     if not variational:
         raise SettingsError("tangent (Phi at t0) needs variational=True")
     try:
-        phi = np.array(tangent, dtype=float)
+        phi = None if isinstance(tangent, str) or np.iscomplexobj(tangent) else np.array(tangent, dtype=float)
     except (TypeError, ValueError):
         phi = None
     if phi is None or phi.shape != (n, n) or not np.all(np.isfinite(phi)):
@@ -228,7 +228,7 @@ def _tangent(tangent, n: int, variational: bool) -> np.ndarray | None:
 
 
 def _renormalise(renormalise, steps: int, variational: bool) -> int:
-    if renormalise == 0 and not isinstance(renormalise, bool):
+    if isinstance(renormalise, Integral) and not isinstance(renormalise, bool) and renormalise == 0:
         return 0
     if isinstance(renormalise, bool) or not isinstance(renormalise, Integral) or renormalise < 1 \
             or steps % renormalise:

@@ -47,15 +47,33 @@ def repeats(system) -> bool:
     return repeat_error(system) <= REPEAT_TOL
 
 
+def _side_vectors(ns: int) -> list:
+    """The regions the field is probed in: the probe state's own (``None``), every surface on its
+    positive side, every one on its negative side, and the own sides with one surface flipped (at most
+    16 surfaces). A gear mesh's stiffness and errors act only in contact (the positive side of its
+    drive surface, the negative side of its back surface), where the probe state may not lie."""
+    if ns == 0:
+        return [None]
+    out = [None, [1] * ns, [-1] * ns]
+    if ns <= 16:
+        for k in range(ns):
+            out += [[1 if j == k else -1 for j in range(ns)], [-1 if j == k else 1 for j in range(ns)]]
+    return out
+
+
 def _difference(system, T: float) -> float:
     y = 0.37 + 0.11 * np.arange(system.n_state)
     worst = 0.0
+    ns = len(getattr(system, "switching_names", ()) or ())
     with np.errstate(all="ignore"):
-        for phase in _PHASES:
-            a = system.rhs(phase * T, y)
-            b = system.rhs(phase * T + T, y)
-            if np.all(np.isfinite(a)) and np.all(np.isfinite(b)):
-                worst = max(worst, float(np.max(np.abs(a - b))) / (1.0 + float(np.max(np.abs(a)))))
+        for sides in _side_vectors(ns):
+            for phase in _PHASES:
+                if sides is None:
+                    a, b = system.rhs(phase * T, y), system.rhs(phase * T + T, y)
+                else:
+                    a, b = system.rhs(phase * T, y, sides=sides), system.rhs(phase * T + T, y, sides=sides)
+                if np.all(np.isfinite(a)) and np.all(np.isfinite(b)):
+                    worst = max(worst, float(np.max(np.abs(a - b))) / (1.0 + float(np.max(np.abs(a)))))
     return worst
 
 
