@@ -983,6 +983,10 @@ int gs_dp45(const gs_model *m, double t0, double t1, int nsteps, double *y, cons
             if (gs_stalled(&c, t, tnew, i)) { status = GS_STALLED; break; }
             have_k1 = have_h = at_jump = 0;
             t = tnew;
+            if (to_renorm && t >= limit) {   /* the crossing lies on the renormalisation stop itself */
+                gs_renormalise(n, Phi, logs + (size_t)(ir - 1) * n);
+                ir++;
+            }
             continue;
         }
         c.step_events = 0;

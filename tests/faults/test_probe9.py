@@ -65,3 +65,49 @@ def test_renormalise_zero_as_a_float_is_refused_like_any_other_float():
         flow(s, [0.1, 0.0], 0.0, s.forcing_period, steps=64, variational=True, renormalise=0.0)
     with pytest.raises(SettingsError, match=r"renormalise must be a whole number .* not 16\.0"):
         flow(s, [0.1, 0.0], 0.0, s.forcing_period, steps=64, variational=True, renormalise=16.0)
+
+
+# ---------------------------------------------------------------- dp45: a crossing on a renormalisation stop
+
+SQUARE = """kind = "ode"
+name = "square_wave"
+title = "x'' + 2 zeta x' + x = sign(sin(omega t))"
+states = ["x", "v"]
+period = "2*pi/omega"
+
+[parameters]
+zeta = 0.1
+omega = 1.0
+
+[equations]
+x = "v"
+v = "-2*zeta*v - x + Piecewise((1, sin(omega*t) > 0), (-1, True))"
+
+[switching]
+h_sq = "sin(omega*t)"
+"""
+
+
+@pytest.mark.parametrize("omega", [1.0, 0.7, 2.0])
+def test_dp45_renormalises_when_a_crossing_falls_on_the_stop(tmp_path, omega):
+    """The square wave switches every half period, exactly where renormalise = half a period stops dp45. A
+    crossing located on the stop left the interval open, and the next step of zero length was taken for a step
+    size underflow (IntegrationError). The surface depends on time alone, so the saltation is I and Phi over
+    each interval is expm(A dt), A the linear part: the logs are the QR increments of those, computed here."""
+    from scipy.linalg import expm
+
+    path = tmp_path / "square_wave.toml"
+    path.write_text(SQUARE)
+    s = gearsym.derive(str(path)).compile(backend="c").with_params(omega=omega)
+    T, zeta = s.forcing_period, 0.1
+    periods, steps, r = 10, 64, 32
+    out = flow(s, [0.1, 0.0], 0.0, periods * T, steps=periods * steps, variational=True, renormalise=r,
+               settings=gearsym.Settings(method="dp45", rtol=1e-11, atol=1e-13))
+    M = expm(np.array([[0.0, 1.0], [-1.0, -2 * zeta]]) * (T / 2))
+    Q, ref = np.eye(2), []
+    for _ in range(periods * steps // r):
+        q, R = np.linalg.qr(M @ Q)
+        Q = q * np.where(np.diag(R) < 0, -1.0, 1.0)
+        ref.append(np.log(np.abs(np.diag(R))))
+    np.testing.assert_allclose(out.logs, np.array(ref), rtol=0, atol=1e-8)
+    np.testing.assert_allclose(out.monodromy, Q, rtol=0, atol=1e-8)
