@@ -230,6 +230,7 @@ def tangent_run(system: System, y, basis: np.ndarray, *, intervals: int, dt: flo
     >>> np.round(logs.sum(axis=0) / (50 * T), 3).tolist()   # -zeta twice (zeta = 0.1)
     [-0.1, -0.1]
     """
+    _check_run(system, intervals, dt, steps)
     logs = np.empty((intervals, system.n_state))
     y = np.asarray(y, dtype=float)
     if system.library.n_time_events:
@@ -251,6 +252,27 @@ def tangent_run(system: System, y, basis: np.ndarray, *, intervals: int, dt: flo
         if bar is not None:
             bar.update(m)
     return y, basis, logs
+
+
+def _check_run(system: System, intervals, dt, steps) -> None:
+    """:func:`tangent_run`'s counts are whole numbers, and ``dt`` whole forcing periods for a forced model (each
+    call starts again at phase 0)."""
+    from numbers import Integral, Real
+
+    problems = []
+    if isinstance(intervals, bool) or not isinstance(intervals, Integral) or intervals < 0:
+        problems.append(f"intervals must be a whole number >= 0, not {intervals!r}")
+    if isinstance(steps, bool) or not isinstance(steps, Integral) or steps < 1:
+        problems.append(f"steps must be a whole number >= 1, not {steps!r}")
+    if isinstance(dt, bool) or not isinstance(dt, Real) or not math.isfinite(dt) or not dt > 0:
+        problems.append(f"dt must be a positive finite number, not {dt!r}")
+    elif system.forcing_period is not None:
+        k = dt / system.forcing_period
+        if round(k) < 1 or abs(k - round(k)) > 1e-9 * k:
+            problems.append(f"dt = {dt!r} must be a whole number of forcing periods ({system.forcing_period!r}): "
+                            "each integrator call starts at forcing phase 0")
+    if problems:
+        raise SettingsError(problems)
 
 
 def block_statistics(logs: np.ndarray, dt: float, blocks: int) -> tuple[np.ndarray, np.ndarray]:

@@ -111,3 +111,33 @@ def test_dp45_renormalises_when_a_crossing_falls_on_the_stop(tmp_path, omega):
         ref.append(np.log(np.abs(np.diag(R))))
     np.testing.assert_allclose(out.logs, np.array(ref), rtol=0, atol=1e-8)
     np.testing.assert_allclose(out.monodromy, Q, rtol=0, atol=1e-8)
+
+
+# ---------------------------------------------------------------- tangent_run's arguments
+
+@pytest.mark.parametrize("kw, message", [
+    ({"intervals": -1}, r"intervals must be a whole number >= 0, not -1"),
+    ({"intervals": 2.5}, r"intervals must be a whole number >= 0, not 2.5"),
+    ({"steps": 0}, r"steps must be a whole number >= 1, not 0"),
+    ({"dt": 0.0}, r"dt must be a positive finite number"),
+    ({"dt": "half"}, r"dt must be a positive finite number"),
+])
+def test_tangent_run_refuses_bad_counts_with_a_settings_error(kw, message):
+    """They gave a bare ValueError, TypeError or ZeroDivisionError."""
+    from gearsym.analysis.lyapunov import tangent_run
+
+    s = _osc()
+    args = {"intervals": 5, "dt": s.forcing_period, "steps": 64, "settings": gearsym.Settings()} | kw
+    with pytest.raises(SettingsError, match=message):
+        tangent_run(s, [0.1, 0.0], np.eye(2), **args)
+
+
+def test_tangent_run_refuses_an_interval_that_is_not_whole_forcing_periods():
+    """Every integrator call of tangent_run starts at forcing phase 0, so an interval of half a period (several
+    per call) would put the forcing out of phase in every later call without a word."""
+    from gearsym.analysis.lyapunov import tangent_run
+
+    s = _osc()
+    with pytest.raises(SettingsError, match=r"must be a whole number of forcing periods"):
+        tangent_run(s, [0.1, 0.0], np.eye(2), intervals=4, dt=0.5 * s.forcing_period, steps=32,
+                    settings=gearsym.Settings())
