@@ -313,11 +313,12 @@ def poincare(system: System, y0=None, *, section: Section = PhaseSection(), sett
     surface = system.switching_names.index(section.surface) if isinstance(section, SurfaceSection) else -1
     interrupted = False
     strobe = isinstance(section, PhaseSection) and T is not None and not system.library.n_time_events
+    reached = {"y": y}   # the strobe's state after its last whole call (what an interrupt leaves)
     with progress_bar(ps.points, enabled=ps.progress, desc="poincare") as bar:
         try:
             if strobe:
                 y, t = _strobe(system, y, t, section.phase / (2 * math.pi) * T, T, spi, min(ps.points, limit),
-                               settings, ps.lyapunov, pts, times, logs, bar)
+                               settings, ps.lyapunov, pts, times, logs, bar, reached)
             for i in range(0 if strobe else limit):
                 if len(pts) >= ps.points:
                     break
@@ -350,6 +351,8 @@ def poincare(system: System, y0=None, *, section: Section = PhaseSection(), sett
                 bar.update(len(pts) - before)
         except KeyboardInterrupt:   # keep the points found so far (raised below, as Interrupted)
             interrupted = True
+            if strobe:
+                y = reached["y"]
     kept = min(len(pts), len(times), ps.points)   # an interrupt may fall between the two appends
     P = np.array(pts[:kept]).reshape(-1, system.n_state)
     complete = len(P) >= ps.points
@@ -377,10 +380,11 @@ def poincare(system: System, y0=None, *, section: Section = PhaseSection(), sett
 
 
 def _strobe(system: System, y, t: float, local: float, T: float, spi: int, count: int, settings: Settings,
-            tangent: bool, pts: list, times: list, logs: list, bar) -> tuple[np.ndarray, float]:
+            tangent: bool, pts: list, times: list, logs: list, bar, reached: dict) -> tuple[np.ndarray, float]:
     """A stroboscopic map of a field without time jumps, many periods per integrator call from the local time
     ``local`` (the section's phase): each period's end state into ``pts`` (its time, ``t`` on, into ``times``)
-    and, with ``tangent``, the renormalised tangent logs into ``logs``, as :func:`lyapunov` computes them."""
+    and, with ``tangent``, the renormalised tangent logs into ``logs``, as :func:`lyapunov` computes them;
+    ``reached["y"]`` is the state after each call's logs are kept (an interrupt leaves the last one)."""
     basis = initial_vectors(system.n_state, system.n_state) if tangent else None
     per = max(1, CHUNK_STEPS // spi)
     done = 0
@@ -395,6 +399,7 @@ def _strobe(system: System, y, t: float, local: float, T: float, spi: int, count
             logs.extend(out.logs[:, :1])
             basis = out.monodromy
         y, t, done = out.y, t + m * T, done + m
+        reached["y"] = y
         bar.update(m)
     return y, t
 

@@ -141,3 +141,33 @@ def test_tangent_run_refuses_an_interval_that_is_not_whole_forcing_periods():
     with pytest.raises(SettingsError, match=r"must be a whole number of forcing periods"):
         tangent_run(s, [0.1, 0.0], np.eye(2), intervals=4, dt=0.5 * s.forcing_period, steps=32,
                     settings=gearsym.Settings())
+
+
+# ---------------------------------------------------------------- an interrupted stroboscopic map
+
+def test_an_interrupted_strobe_reports_the_state_it_reached(monkeypatch):
+    """The stroboscopic map runs many periods per call; Ctrl-C after the first call kept its points and logs,
+    but the partial result's exponent named the state at the end of the transient as its final state (written
+    to the JSON of ``gearsym poincare``), not the state at the last point."""
+    import gearsym.analysis.poincare as pc
+    from gearsym.errors import Interrupted
+
+    s = scenarios.gear("neither_shaft").with_params(omega=1.3)
+    calls = {"n": 0}
+    real = pc.flow
+
+    def interrupted_second_call(*args, **kwargs):
+        if kwargs.get("renormalise"):
+            calls["n"] += 1
+            if calls["n"] == 2:
+                raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(pc, "flow", interrupted_second_call)
+    with pytest.raises(Interrupted) as caught:
+        pc.poincare(s, section=pc.PhaseSection(1.0), settings=gearsym.Settings(steps=1024),
+                    ps=pc.PoincareSettings(points=300, transient=5, lyapunov=True))
+    part = caught.value.partial
+    per_call = len(part.points)
+    assert 0 < per_call < 300 and part.lyapunov.duration == per_call
+    np.testing.assert_array_equal(part.lyapunov.final_state, part.points[-1])
