@@ -236,6 +236,7 @@ def tangent_run(system: System, y, basis: np.ndarray, *, intervals: int, dt: flo
     if system.library.n_time_events:
         for i in range(intervals):
             y, M, _ = periodic_flow(system, y, 0.0, dt, steps=steps, settings=settings, variational=True)
+            _check_finite(M, dt)
             basis, logs[i] = qr_step(basis, M)
             if bar is not None:
                 bar.update()
@@ -247,6 +248,7 @@ def tangent_run(system: System, y, basis: np.ndarray, *, intervals: int, dt: flo
         out = flow(system, y, 0.0, m * dt, steps=m * steps, settings=settings, variational=True, tangent=basis,
                    renormalise=steps)
         y, basis = out.y, out.monodromy
+        _check_finite(basis, dt)
         logs[done:done + m] = out.logs
         done += m
         if bar is not None:
@@ -273,6 +275,41 @@ def _check_run(system: System, intervals, dt, steps) -> None:
                             "each integrator call starts at forcing phase 0")
     if problems:
         raise SettingsError(problems)
+
+
+def _check_finite(phi: np.ndarray, dt: float) -> None:
+    """The tangent vectors grew beyond the floating-point range within one interval: a shorter interval is needed."""
+    if not np.all(np.isfinite(phi)):
+        raise SettingsError(f"the tangent vectors overflowed within one renormalisation interval of {dt:g} "
+                            "(the growth over one interval is beyond the floating-point range); use a shorter "
+                            "interval")
+
+
+PRECISION_SPREAD = -math.log(np.finfo(float).eps)
+"""Largest ``log |R_11| - log |R_nn|`` over one interval (``-log(eps)``, 36.04): beyond it the renormalisation
+cannot resolve the weakest direction from the strongest, and ``R_nn`` is rounding."""
+
+
+def check_spread(logs: np.ndarray, interval: float, *, forced: bool = False) -> None:
+    """Refuse a spectrum whose exponents part by more than double precision resolves within one interval.
+
+    The columns of ``Phi`` all grow with the largest exponent until they are renormalised; the weakest
+    direction is what remains after subtracting the others, so its growth is lost to rounding once the
+    spread of ``log |R_ii|`` over one interval passes ``-log(eps)``, and the lower exponents come out wrong
+    (too large) without a sign of it.
+    """
+    L = np.where(np.isfinite(logs), logs, np.nan)
+    if L.shape[1] < 2 or not np.any(np.isfinite(L)):
+        return
+    with np.errstate(invalid="ignore"):
+        spread = float(np.nanmax(np.nanmax(L, axis=1) - np.nanmin(L, axis=1)))
+    if spread > PRECISION_SPREAD:
+        # (the spread seen saturates near -log(eps) once the weakest direction is lost: no length is inferred)
+        fix = ("renormalisation within one forcing period is not supported: ask for the largest exponent only"
+               if forced and interval <= 1 else "use a shorter interval")
+        raise SettingsError(f"the exponents part by up to {spread:.3g} (log) within one renormalisation interval "
+                            f"of {interval:g}, beyond what double precision resolves ({PRECISION_SPREAD:.3g}), so the "
+                            f"lower exponents would be wrong; {fix}")
 
 
 def block_statistics(logs: np.ndarray, dt: float, blocks: int) -> tuple[np.ndarray, np.ndarray]:
@@ -387,6 +424,8 @@ def lyapunov(system: System, y0=None, *, settings: Settings = Settings(),
             y, _, all_logs = tangent_run(system, y, basis, intervals=count, dt=dt, steps=spi, settings=settings,
                                          bar=bar)
             logs = all_logs[:, :k]
+            if lyap.spectrum:
+                check_spread(logs, lyap.interval, forced=T is not None)
         else:
             d0 = lyap.separation * (1.0 + float(np.linalg.norm(y)))
             v = initial_vectors(system.n_state, 1)[:, 0]

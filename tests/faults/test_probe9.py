@@ -171,3 +171,37 @@ def test_an_interrupted_strobe_reports_the_state_it_reached(monkeypatch):
     per_call = len(part.points)
     assert 0 < per_call < 300 and part.lyapunov.duration == per_call
     np.testing.assert_array_equal(part.lyapunov.final_state, part.points[-1])
+
+
+# ---------------------------------------------------------------- renormalisation intervals too long to resolve
+
+def _lorenz_run(interval, duration, *, steps=100, blocks=20, spectrum=True):
+    s = scenarios.ode("lorenz")
+    return s, gearsym.lyapunov(s, [1.0, 1.0, 1.0], settings=gearsym.Settings(steps=steps),
+                               lyap=gearsym.LyapunovSettings(transient=10, duration=duration, interval=interval,
+                                                             spectrum=spectrum, blocks=blocks))
+
+
+def test_a_spectrum_beyond_double_precision_per_interval_is_refused():
+    """Over an interval of 5 the Lorenz exponents part by 15.5 * 5 = 77 in log, beyond -log(eps) = 36: the
+    weakest direction is lost to rounding, and the answer came out lambda3 = -6.5 (sum -5.6), not -14.57 (the
+    sum of the exponents is the divergence -(sigma + 1 + beta) = -13.67), with exit 0."""
+    with pytest.raises(SettingsError, match=r"exponents part by up to .* beyond what double precision resolves"
+                                            r".*use a shorter interval"):
+        _lorenz_run(5.0, 400)
+
+
+def test_a_spectrum_within_double_precision_still_runs_and_sums_to_the_divergence():
+    s, r = _lorenz_run(0.5, 100, steps=1024)
+    p = s.params
+    assert abs(float(np.sum(r.exponents_per_time)) + (p["sigma"] + 1 + p["beta"])) < 1e-6
+
+
+def test_tangent_vectors_that_overflow_in_one_interval_are_an_error_not_nan():
+    """An interval of 1000 on the Lorenz attractor grows Phi by about e^900, beyond the floating-point range:
+    every exponent came out nan with exit 0 (one call), or with "tangent must be 3 x 3 finite numbers" (a
+    tangent the user never gave) when the run took several calls."""
+    with pytest.raises(SettingsError, match=r"tangent vectors overflowed within one renormalisation interval"):
+        _lorenz_run(1000.0, 2000, steps=50, blocks=2, spectrum=False)
+    with pytest.raises(SettingsError, match=r"tangent vectors overflowed within one renormalisation interval"):
+        _lorenz_run(1000.0, 2000, steps=100, blocks=2, spectrum=False)
