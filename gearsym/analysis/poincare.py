@@ -25,8 +25,8 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from gearsym.analysis.classify import ClassifySettings, Motion, classify
-from gearsym.analysis.lyapunov import (CHUNK_STEPS, LyapunovResult, advance, block_statistics, initial_vectors, qr_step,
-                                       start_state)
+from gearsym.analysis.lyapunov import (CHUNK_STEPS, LyapunovResult, _check_finite, advance, block_statistics,
+                                       initial_vectors, qr_step, start_state)
 from gearsym.analysis.progress import progress_bar
 from gearsym.analysis.shooting import forcing_period_of
 from gearsym.compile.system import System
@@ -345,6 +345,7 @@ def poincare(system: System, y0=None, *, section: Section = PhaseSection(), sett
                         times.append(tc + shift)
                     y1, M = out.y, out.monodromy
                 if ps.lyapunov:
+                    _check_finite(M, dt)
                     Q, lg = qr_step(Q, M)
                     logs.append(lg)
                 y, t = y1, t1
@@ -396,6 +397,7 @@ def _strobe(system: System, y, t: float, local: float, T: float, spi: int, count
             pts.append(out.samples[j * spi].copy())
             times.append(t + j * T)
         if tangent:
+            _check_finite(out.monodromy, T)
             logs.extend(out.logs[:, :1])
             basis = out.monodromy
         y, t, done = out.y, t + m * T, done + m

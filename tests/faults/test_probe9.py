@@ -205,3 +205,12 @@ def test_tangent_vectors_that_overflow_in_one_interval_are_an_error_not_nan():
         _lorenz_run(1000.0, 2000, steps=50, blocks=2, spectrum=False)
     with pytest.raises(SettingsError, match=r"tangent vectors overflowed within one renormalisation interval"):
         _lorenz_run(1000.0, 2000, steps=100, blocks=2, spectrum=False)
+
+
+def test_a_poincare_exponent_that_overflows_in_one_interval_is_an_error_not_nan():
+    """The same on a plane section of the Lorenz flow: lambda1 = nan with exit 0."""
+    s = scenarios.ode("lorenz")
+    with pytest.raises(SettingsError, match=r"tangent vectors overflowed within one renormalisation interval"):
+        gearsym.poincare(s, [1.0, 1.0, 1.0], section=gearsym.PlaneSection((0.0, 0.0, 1.0), 27.0, -1),
+                         settings=gearsym.Settings(steps=50),
+                         ps=gearsym.PoincareSettings(points=20, transient=10, interval=1000, max_duration=5000))
