@@ -103,6 +103,9 @@ class LyapunovSettings:
             count = self.duration / self.interval
             if count > MAX_INTERVALS:
                 problems.append(f"duration / interval = {count:g} intervals, more than {MAX_INTERVALS}")
+            elif abs(count - round(count)) > 1e-9 * max(1.0, count):
+                problems.append(f"duration = {self.duration:g} is not a whole number of intervals of "
+                                f"{self.interval:g} ({count:.6g})")
             elif round(count) < self.blocks:
                 problems.append(f"duration = {self.duration:g} holds {round(count)} intervals of {self.interval:g}, "
                                 f"fewer than blocks = {self.blocks}")

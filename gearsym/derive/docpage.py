@@ -60,7 +60,12 @@ WHY = """\
 * **Kahraman-Singh SDOF** (`kahraman_sdof`): the published equations, written in
   the dynamic transmission error so the error enters as `-e''`.
 * **Two-stage gearbox** (`two_stage`): defaults throughout; it shows that a
-  multi-mesh train derives with no model-specific code.
+  multi-mesh train derives with no model-specific code. Its second mesh runs at
+  `rho_m2 = 0.4` of the first mesh's frequency, so its field does not repeat over
+  the forcing period `2 pi / omega` (one period of the first mesh): `simulate`
+  and `timeseries` run it in absolute time, and the periodic tools (shooting,
+  Lyapunov exponents, Poincaré maps, sweeps) refuse it with
+  `AperiodicForcingError` unless `rho_m2` is a whole number (`--set rho_m2=2`).
 """
 
 

@@ -167,4 +167,4 @@ def test_bad_settings_are_refused(kwargs, match):
 
 def test_a_forced_model_counts_whole_periods():
     with pytest.raises(SettingsError, match="must be whole numbers"):
-        lyapunov(ode("gate_oscillator"), lyap=LyapunovSettings(transient=10, duration=40.5))
+        lyapunov(ode("gate_oscillator"), lyap=LyapunovSettings(transient=10.5, duration=40))

@@ -214,3 +214,9 @@ def test_a_poincare_exponent_that_overflows_in_one_interval_is_an_error_not_nan(
         gearsym.poincare(s, [1.0, 1.0, 1.0], section=gearsym.PlaneSection((0.0, 0.0, 1.0), 27.0, -1),
                          settings=gearsym.Settings(steps=50),
                          ps=gearsym.PoincareSettings(points=20, transient=10, interval=1000, max_duration=5000))
+
+
+def test_a_duration_that_is_not_whole_intervals_is_refused_not_rounded():
+    with pytest.raises(SettingsError, match=r"duration = 100 is not a whole number of intervals of 3 \(33.3333\)"):
+        gearsym.LyapunovSettings(duration=100, interval=3)
+    assert gearsym.LyapunovSettings(duration=300, interval=3).duration == 300
