@@ -154,6 +154,7 @@ class CLibrary:
         self.n_time_events = table.n_time_events
         self.n_derived = table.n_derived
         self.n_switching = table.n_switching
+        self.n_excite = table.n_excite
 
     @staticmethod
     def _ptr(a: np.ndarray | None):
@@ -166,6 +167,12 @@ class CLibrary:
 
     def switching(self, t: float, y: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
         self.table.switching(t, self._ptr(y), self._ptr(p), None, self._ptr(out))
+
+    def excite(self, t: float, p: np.ndarray) -> np.ndarray:
+        out = np.empty(self.n_excite)
+        if self.n_excite:
+            self.table.excite(t, self._ptr(p), self._ptr(out))
+        return out
 
     def switching_jac(self, t: float, y: np.ndarray, p: np.ndarray, dhdy: np.ndarray, dhdt: np.ndarray) -> None:
         self.table.switching_jac(t, self._ptr(y), self._ptr(p), None, self._ptr(dhdy), self._ptr(dhdt))
@@ -220,6 +227,9 @@ class PyLibrary:
 
     def switching(self, t: float, y: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
         self.module.switching(float(t), y, p, out)
+
+    def excite(self, t: float, p: np.ndarray) -> np.ndarray:
+        return np.array(self.module.gs_excite(float(t), p), dtype=float).ravel()
 
     def switching_jac(self, t: float, y: np.ndarray, p: np.ndarray, dhdy: np.ndarray, dhdt: np.ndarray) -> None:
         self.module.switching_jac(float(t), y, p, dhdy, dhdt)

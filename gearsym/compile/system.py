@@ -126,6 +126,11 @@ class System:
         self.library.switching(t, y, self.p, out)
         return out
 
+    def excitations(self, t: float) -> np.ndarray:
+        """The model's time functions at ``t`` (stiffness shapes, errors, torque fluctuation; the time terms of a
+        model written as equations), in the order of the generated ``excite``."""
+        return self.library.excite(float(t), self.p)
+
     def switching_gradient(self, t: float, y) -> tuple[np.ndarray, np.ndarray]:
         """``(dh/dy, dh/dt)``: the surfaces' normals (one row each) and their total time derivatives."""
         t, y = self._inputs(t, y)

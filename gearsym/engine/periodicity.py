@@ -61,19 +61,33 @@ def _side_vectors(ns: int) -> list:
     return out
 
 
+def _relative(a, b) -> float:
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))) or not len(a):
+        return 0.0
+    return float(np.max(np.abs(a - b))) / (1.0 + float(np.max(np.abs(a))))
+
+
 def _difference(system, T: float) -> float:
+    """The field depends on time through the excitations, which are compared directly (they act in every
+    region, also those the probe state is not in), and through terms the generator could not separate from
+    the state (``sin(x + omega t)`` in a model written as equations), which the probe state's own region
+    shows. A model without excitations is probed in every region (:func:`_side_vectors`)."""
     y = 0.37 + 0.11 * np.arange(system.n_state)
     worst = 0.0
     ns = len(getattr(system, "switching_names", ()) or ())
+    excitations = getattr(system, "excitations", None)
     with np.errstate(all="ignore"):
-        for sides in _side_vectors(ns):
+        tabled = excitations is not None and len(excitations(0.0)) > 0
+        if tabled:
+            for phase in _PHASES:
+                worst = max(worst, _relative(excitations(phase * T), excitations(phase * T + T)))
+        for sides in [None] if tabled else _side_vectors(ns):
             for phase in _PHASES:
                 if sides is None:
                     a, b = system.rhs(phase * T, y), system.rhs(phase * T + T, y)
                 else:
                     a, b = system.rhs(phase * T, y, sides=sides), system.rhs(phase * T + T, y, sides=sides)
-                if np.all(np.isfinite(a)) and np.all(np.isfinite(b)):
-                    worst = max(worst, float(np.max(np.abs(a - b))) / (1.0 + float(np.max(np.abs(a)))))
+                worst = max(worst, _relative(a, b))
     return worst
 
 

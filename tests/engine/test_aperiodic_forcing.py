@@ -80,3 +80,18 @@ def test_simulate_and_time_series_run_in_absolute_time_when_the_field_does_not_r
     series = gearsym.timeseries(half, y, ts=gearsym.TimeSeriesSettings(transient=0, duration=4,
                                                                          samples_per_period=64))
     np.testing.assert_allclose(series.y[:, -1], reference, rtol=1e-6, atol=1e-6)
+
+
+@pytest.mark.parametrize("backend", ["c", "python"])
+def test_the_excitations_are_the_closed_forms_of_the_model(backend):
+    """neither_shaft: kappa = 1 + ka sin(omega t), e = ea cos(omega t + phi_e) and its two derivatives
+    (docs/models.md), from System.excitations, which the periodicity check compares one period apart."""
+    import math
+
+    s = gearsym.derive("neither_shaft").compile(backend=backend).with_params(omega=1.3, ka=0.2, ea=0.7, phi_e=0.4)
+    p = s.params
+    for t in (0.0, 0.77, 3.1):
+        w = p["omega"] * t + p["phi_e"]
+        expected = [1 + p["ka"] * math.sin(p["omega"] * t), p["ea"] * math.cos(w), -p["ea"] * p["omega"] * math.sin(w),
+                    -p["ea"] * p["omega"] ** 2 * math.cos(w)]
+        np.testing.assert_allclose(s.excitations(t), expected, rtol=1e-14, atol=1e-15)
