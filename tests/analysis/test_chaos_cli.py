@@ -130,8 +130,10 @@ def test_lyapunov_text_and_errors(capsys):
     assert main(["lyapunov", GATE, "--transient", "20", "--duration", "40", "--no-saltation"]) == 0
     out = capsys.readouterr().out
     assert "WITHOUT saltation" in out and "per forcing period" in out
-    assert main(["lyapunov", GATE, "--duration", "40.5"]) == 2
+    assert main(["lyapunov", GATE, "--transient", "20.5", "--duration", "40"]) == 2
     assert "must be whole numbers" in capsys.readouterr().err
+    assert main(["lyapunov", GATE, "--duration", "40.5"]) == 2
+    assert "duration = 40.5 is not a whole number of intervals of 1" in capsys.readouterr().err
     assert main(["lyapunov", GATE, "--method", "two-trajectory", "--spectrum"]) == 2
     assert "largest exponent only" in capsys.readouterr().err
 
