@@ -16,9 +16,11 @@
  *
  * Events. After each step the surfaces are checked at the step's end (a sign
  * change) and inside it: where side*dh/dt turns from negative to positive
- * within the step, the minimum of side*h is found on the step's cubic
- * Hermite interpolant and h is evaluated there on the step map, so that a
- * surface crossed and recrossed inside one step is found. A crossing is
+ * within the step and the cubic Hermite of side*h (from its values and rates
+ * at the ends) dips below half its distance at the nearer end, the minimum of
+ * side*h is found on the step's cubic Hermite interpolant of the state and h
+ * is evaluated there on the step map, so that a surface crossed and
+ * recrossed inside one step is found. A crossing is
  * located by Illinois regula falsi on the step map to 1e-12 relative in time;
  * the integrator steps exactly to it and switches the side. With Phi, the
  * saltation matrix S = I + (F+ - F-) n^T / (n^T F- + dh/dt) is applied there,
@@ -442,6 +444,24 @@ static double gs_rate_on_interpolant(gs_ctx *c, int i, double t, double h, const
     return c->side[i] * rate;
 }
 
+/* Could side*h reach the surface inside a step that ends on its side at both ends, with a rate that turns
+ * from approaching (ra < 0) to receding (rb > 0)? The cubic Hermite of side*h through the ends' values a,
+ * b >= 0 and rates says: its minimum below half the nearer end's distance asks for a look (the cubic's
+ * error is of fourth order in the step h); a turning point far from the surface is left alone. */
+GS_HOT int gs_may_recross(double a, double ra, double b, double rb, double h)
+{
+    const double ma = ra * h, mb = rb * h;   /* the rates per unit fraction of the step */
+    const double A = 6 * a + 3 * ma - 6 * b + 3 * mb, B = -6 * a - 4 * ma + 6 * b - 2 * mb;
+    double lo = 0.0, hi = 1.0;               /* p'(th) = A th^2 + B th + ma turns from < 0 to > 0 */
+    for (int k = 0; k < 40; ++k) {
+        const double m = 0.5 * (lo + hi);
+        if ((A * m + B) * m + ma < 0.0) lo = m; else hi = m;
+    }
+    const double th = 0.5 * (lo + hi), t2 = th * th, t3 = t2 * th;
+    const double p = a * (2 * t3 - 3 * t2 + 1) + ma * (t3 - 2 * t2 + th) + b * (3 * t2 - 2 * t3) + mb * (t3 - t2);
+    return !(p > 0.5 * fmin(a, b));
+}
+
 /* The earliest crossing inside the step (t, y) -> (t + h, yn) of a surface flagged by gs_detect: its
  * index (or -1) and fraction *theta. */
 static int gs_locate(gs_ctx *c, gs_stepper step, double t, double h, const double *y, const double *yn,
@@ -458,7 +478,9 @@ static int gs_locate(gs_ctx *c, gs_stepper step, double t, double h, const doubl
             continue;
         }
         /* the same side at both ends: is the surface crossed and recrossed inside the step? */
-        if (c->mode != 0 || !(s * c->rA[i] < 0.0 && s * c->rB[i] > 0.0)) continue;
+        if (c->mode != 0 || !(s * c->rA[i] < 0.0 && s * c->rB[i] > 0.0)
+            || !gs_may_recross(s * c->hA[i], s * c->rA[i], g1, s * c->rB[i], h))
+            continue;
         double a = 0.0, b = 1.0;   /* the minimum of side*h on the interpolant */
         while (b - a > 1e-8) {
             double m = 0.5 * (a + b);
@@ -487,7 +509,8 @@ GS_HOT int gs_detect(gs_ctx *c, gs_stepper step, double t, double h, const doubl
     int look = 0;
     for (int i = 0; i < c->ns; ++i) {
         const int s = side[i];
-        look |= s * hB[i] < 0.0 || (c->mode == 0 && s * rA[i] < 0.0 && s * rB[i] > 0.0);
+        look |= s * hB[i] < 0.0 || (c->mode == 0 && s * rA[i] < 0.0 && s * rB[i] > 0.0
+                                    && gs_may_recross(s * c->hA[i], s * rA[i], s * hB[i], s * rB[i], h));
     }
     *theta = 2.0;
     return look ? gs_locate(c, step, t, h, y, yn, lo, theta) : -1;
@@ -774,7 +797,8 @@ GS_HOT int gs_glide_with(gs_ctx *c, double t0, double H, int k0, int kt, int kma
             GS_RATES(c->m, tb, Yn, c->p, e1, F[4], hB, rB);
             for (int i = 0; i < GS_N_SWITCHING; ++i) {
                 rB[i] *= sd[i];
-                look |= sd[i] * hB[i] < 0.0 || (locate && rA[i] < 0.0 && rB[i] > 0.0);
+                look |= sd[i] * hB[i] < 0.0 || (locate && rA[i] < 0.0 && rB[i] > 0.0
+                                                && gs_may_recross(sd[i] * hA[i], rA[i], sd[i] * hB[i], rB[i], h));
             }
         }
         if (look) break;
