@@ -152,6 +152,8 @@ class _Twin:
             r0, r1 = tA[i] + dA[i] @ k1[0], tB[i] + dB[i] @ f1
             if not (self.side[i] * r0 < 0 < self.side[i] * r1):
                 continue
+            if not may_recross(g0, self.side[i] * r0, g1, self.side[i] * r1, h):
+                continue
             a, b = 0.0, 1.0
             while b - a > 1e-8:
                 m = 0.5 * (a + b)
@@ -295,6 +297,24 @@ def rk4(module, p, t0, t1, nsteps, y, phi, *, mode=0, saltation=True, budget=64,
             phi = renormalise(phi, c.renorm_logs)
             k1 = None
     return status, y, phi, (np.array(samples) if record and status == OK else None), c
+
+
+def may_recross(a: float, ra: float, b: float, rb: float, h: float) -> bool:
+    """As ``gs_may_recross``: does the cubic Hermite of ``side*h`` from the step ends (values ``a, b``, rates
+    ``ra < 0 < rb``) dip below half the nearer end's distance?"""
+    ma, mb = ra * h, rb * h
+    A, B = 6 * a + 3 * ma - 6 * b + 3 * mb, -6 * a - 4 * ma + 6 * b - 2 * mb
+    lo, hi = 0.0, 1.0
+    for _ in range(40):
+        m = 0.5 * (lo + hi)
+        if (A * m + B) * m + ma < 0.0:
+            lo = m
+        else:
+            hi = m
+    th = 0.5 * (lo + hi)
+    t2, t3 = th * th, th * th * th
+    p = a * (2 * t3 - 3 * t2 + 1) + ma * (t3 - 2 * t2 + th) + b * (3 * t2 - 2 * t3) + mb * (t3 - t2)
+    return not p > 0.5 * min(a, b)
 
 
 def renormalise(phi, logs: list) -> np.ndarray:
