@@ -244,24 +244,28 @@ static void gs_read_sides(gs_ctx *c, double t, const double *y)
     for (int i = 0; i < c->ns; ++i) c->side[i] = c->hC[i] >= 0.0 ? 1 : -1;
 }
 
+/* out = J Phi (n x n, row-major); the glide calls it with n the model's size, a constant */
+GS_HOT void gs_jphi(int n, const double *J, const double *Phi, double *out)
+{
+    for (int i = 0; i < n; ++i) {
+        const double *const Ji = J + (size_t)i * n;
+        double *const row = out + (size_t)i * n;
+        for (int k = 0; k < n; ++k) {
+            double acc = 0.0;
+            for (int m = 0; m < n; ++m) acc += Ji[m] * Phi[(size_t)m * n + k];
+            row[k] = acc;
+        }
+    }
+}
+
 /* F (and J Phi) at (t, y) for the current sides; ex: the excitations at t, or NULL */
 GS_HOT void gs_eval(gs_ctx *c, double t, const double *ex, const double *y, const double *Phi, double *dy,
                     double *dPhi)
 {
-    const int n = c->n;
     double *const J = c->J;
     GS_FIELD(c->m, t, y, c->p, ex, c->side, dy, Phi ? J : NULL);
     c->evals++;
-    if (!Phi) return;
-    for (int i = 0; i < n; ++i) {   /* dPhi = J Phi, row by row */
-        const double *const Ji = J + (size_t)i * n;
-        double *const out = dPhi + (size_t)i * n;
-        for (int k = 0; k < n; ++k) {
-            double acc = 0.0;
-            for (int m = 0; m < n; ++m) acc += Ji[m] * Phi[(size_t)m * n + k];
-            out[k] = acc;
-        }
-    }
+    if (Phi) gs_jphi(c->n, J, Phi, dPhi);
 }
 
 GS_HOT int gs_finite(const double *v, int n)
@@ -276,16 +280,6 @@ GS_HOT int gs_finite(const double *v, int n)
 #define GS_GLIDE 1
 #define GS_GN GS_N_STATE
 #define GS_GS (GS_N_SWITCHING + 1)
-/* out = J Phi at the model's size (row-major), the arithmetic of gs_eval */
-GS_HOT void gs_jphi(const double *J, const double *Phi, double *out)
-{
-    for (int i = 0; i < GS_GN; ++i)
-        for (int k = 0; k < GS_GN; ++k) {
-            double acc = 0.0;
-            for (int m = 0; m < GS_GN; ++m) acc += J[i * GS_GN + m] * Phi[m * GS_GN + k];
-            out[i * GS_GN + k] = acc;
-        }
-}
 #endif
 
 /* ------------------------------------------------------------------ steppers */
@@ -750,7 +744,7 @@ GS_HOT void gs_glide_stage(gs_ctx *c, double t, const double *ex, double w, cons
     if (var)
         for (int i = 0; i < GS_GN * GS_GN; ++i) Q[i] = P[i] + w * Kp[i];
     GS_FIELD(c->m, t, Z, c->p, ex, c->side, Fo, var ? J : NULL);
-    if (var) gs_jphi(J, Q, Ko);
+    if (var) gs_jphi(GS_GN, J, Q, Ko);
 }
 
 /* the glide with (var = 1) or without (var = 0) Phi, inlined twice with var a constant */
@@ -778,7 +772,8 @@ GS_HOT int gs_glide_with(gs_ctx *c, double t0, double H, int k0, int kt, int kma
     for (; k <= kmax; ++k) {
         const double t = t0 + k * H, tb = t0 + (k + 1) * H, h = tb - t;
         if (limit <= tb) break;
-        const double *const em = tab ? e0 + nex : NULL, *const e1 = !tab ? NULL : e0 + 2 * nex == tab_end ? tab : e0 + 2 * nex;
+        const double *const em = tab ? e0 + nex : NULL;
+        const double *const e1 = !tab ? NULL : e0 + 2 * nex == tab_end ? tab : e0 + 2 * nex;
         gs_glide_stage(c, t + 0.5 * h, em, 0.5 * h, Y, F[0], F[1], P, K[0], K[1], var);
         gs_glide_stage(c, t + 0.5 * h, em, 0.5 * h, Y, F[1], F[2], P, K[1], K[2], var);
         gs_glide_stage(c, t + h, e1, 1.0 * h, Y, F[2], F[3], P, K[2], K[3], var);
@@ -791,7 +786,7 @@ GS_HOT int gs_glide_with(gs_ctx *c, double t0, double H, int k0, int kt, int kma
         if (!isfinite(sum)) break;
         double J[GS_GN * GS_GN];   /* the field at the end: the next step's first stage */
         GS_FIELD(c->m, tb, Yn, c->p, e1, c->side, F[4], var ? J : NULL);
-        if (var) gs_jphi(J, Pn, K[4]);
+        if (var) gs_jphi(GS_GN, J, Pn, K[4]);
         int look = 0;
         if (GS_N_SWITCHING) {
             GS_RATES(c->m, tb, Yn, c->p, e1, F[4], hB, rB);
