@@ -244,19 +244,34 @@ def tangent_run(system: System, y, basis: np.ndarray, *, intervals: int, dt: flo
             if bar is not None:
                 bar.update()
         return y, basis, logs
-    per = max(1, CHUNK_STEPS // steps)
     done = 0
-    while done < intervals:
-        m = min(per, intervals - done)
-        out = flow(system, y, 0.0, m * dt, steps=m * steps, settings=settings, variational=True, tangent=basis,
-                   renormalise=steps)
+    for m, out in batched_flows(system, y, basis, count=intervals, dt=dt, steps=steps, settings=settings):
         y, basis = out.y, out.monodromy
-        _check_finite(basis, dt)
         logs[done:done + m] = out.logs
         done += m
         if bar is not None:
             bar.update(m)
     return y, basis, logs
+
+
+def batched_flows(system: System, y, basis: np.ndarray | None, *, count: int, dt: float, steps: int,
+                  settings: Settings, start: float = 0.0, record: bool = False):
+    """The integrator calls of ``count`` intervals of ``dt`` (``steps`` grid steps each) from the local time
+    ``start``, up to :data:`CHUNK_STEPS` // ``steps`` intervals per call: ``(intervals, Flow)`` for each.
+    With a tangent ``basis`` the calls carry it and renormalise it once an interval (a basis that overflows
+    within one is a :class:`SettingsError`); with ``None`` they run the state alone. For a field without
+    time discontinuities (each call starts at ``start``)."""
+    per = max(1, CHUNK_STEPS // steps)
+    done = 0
+    while done < count:
+        m = min(per, count - done)
+        out = flow(system, y, start, start + m * dt, steps=m * steps, settings=settings, record=record,
+                   variational=basis is not None, tangent=basis, renormalise=steps if basis is not None else 0)
+        if basis is not None:
+            basis = out.monodromy
+            _check_finite(basis, dt)
+        y, done = out.y, done + m
+        yield m, out
 
 
 def _check_run(system: System, intervals, dt, steps) -> None:
@@ -451,4 +466,4 @@ def lyapunov(system: System, y0=None, *, settings: Settings = Settings(),
 
 
 __all__ = ["LyapunovResult", "LyapunovSettings", "METHODS", "advance", "block_statistics", "initial_vectors", "lyapunov",
-           "qr_step", "start_state", "tangent_run"]
+           "qr_step", "start_state", "tangent_run", "batched_flows"]

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from gearsym.analysis.classify import ClassifySettings, Motion, classify
-from gearsym.analysis.lyapunov import (CHUNK_STEPS, LyapunovResult, _check_finite, advance, block_statistics,
+from gearsym.analysis.lyapunov import (LyapunovResult, _check_finite, advance, batched_flows, block_statistics,
                                        initial_vectors, qr_step, start_state)
 from gearsym.analysis.progress import progress_bar
 from gearsym.analysis.shooting import forcing_period_of
@@ -387,20 +387,14 @@ def _strobe(system: System, y, t: float, local: float, T: float, spi: int, count
     and, with ``tangent``, the renormalised tangent logs into ``logs``, as :func:`lyapunov` computes them;
     ``reached["y"]`` is the state after each call's logs are kept (an interrupt leaves the last one)."""
     basis = initial_vectors(system.n_state, system.n_state) if tangent else None
-    per = max(1, CHUNK_STEPS // spi)
-    done = 0
-    while done < count:
-        m = min(per, count - done)
-        out = flow(system, y, local, local + m * T, steps=m * spi, settings=settings, record=True,
-                   variational=tangent, tangent=basis, renormalise=spi if tangent else 0)
+    for m, out in batched_flows(system, y, basis, count=count, dt=T, steps=spi, settings=settings, start=local,
+                                record=True):
         for j in range(1, m + 1):
             pts.append(out.samples[j * spi].copy())
             times.append(t + j * T)
         if tangent:
-            _check_finite(out.monodromy, T)
             logs.extend(out.logs[:, :1])
-            basis = out.monodromy
-        y, t, done = out.y, t + m * T, done + m
+        y, t = out.y, t + m * T
         reached["y"] = y
         bar.update(m)
     return y, t

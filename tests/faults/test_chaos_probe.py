@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gearsym.analysis import poincare as poincare_module
+from gearsym.analysis import lyapunov as lyapunov_module
 from gearsym import derive
 from gearsym.cli.main import main
 from gearsym.engine.integrate import flow
@@ -38,10 +38,10 @@ def interrupt_on_call(monkeypatch, module, name, call):
 
 
 def test_an_interrupted_poincare_map_saves_its_points_and_says_they_are_partial(tmp_path, capsys, monkeypatch):
-    # a stroboscopic map runs CHUNK_STEPS // steps periods per call (5 here): Ctrl-C in the second call keeps the
-    # first call's five points (the transient goes through ``advance``, not this module's flow)
-    monkeypatch.setattr(poincare_module, "CHUNK_STEPS", 5 * 1024)
-    interrupt_on_call(monkeypatch, poincare_module, "flow", 2)
+    # a stroboscopic map runs CHUNK_STEPS // steps periods per call (5 here) through lyapunov.batched_flows:
+    # Ctrl-C in the second call keeps the first call's five points (the transient goes through periodic_flow)
+    monkeypatch.setattr(lyapunov_module, "CHUNK_STEPS", 5 * 1024)
+    interrupt_on_call(monkeypatch, lyapunov_module, "flow", 2)
     out, fig = tmp_path / "p.csv", tmp_path / "p.png"
     code = main(["poincare", GATE, "--points", "50", "--transient", "10", "--out", str(out), "--plot", str(fig)])
     err = capsys.readouterr().err

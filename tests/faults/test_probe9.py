@@ -149,12 +149,13 @@ def test_an_interrupted_strobe_reports_the_state_it_reached(monkeypatch):
     """The stroboscopic map runs many periods per call; Ctrl-C after the first call kept its points and logs,
     but the partial result's exponent named the state at the end of the transient as its final state (written
     to the JSON of ``gearsym poincare``), not the state at the last point."""
+    import gearsym.analysis.lyapunov as ly
     import gearsym.analysis.poincare as pc
     from gearsym.errors import Interrupted
 
     s = scenarios.gear("neither_shaft").with_params(omega=1.3)
     calls = {"n": 0}
-    real = pc.flow
+    real = ly.flow   # the stroboscopic map's calls go through lyapunov.batched_flows
 
     def interrupted_second_call(*args, **kwargs):
         if kwargs.get("renormalise"):
@@ -163,7 +164,7 @@ def test_an_interrupted_strobe_reports_the_state_it_reached(monkeypatch):
                 raise KeyboardInterrupt
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(pc, "flow", interrupted_second_call)
+    monkeypatch.setattr(ly, "flow", interrupted_second_call)
     with pytest.raises(Interrupted) as caught:
         pc.poincare(s, section=pc.PhaseSection(1.0), settings=gearsym.Settings(steps=1024),
                     ps=pc.PoincareSettings(points=300, transient=5, lyapunov=True))
