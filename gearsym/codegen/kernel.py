@@ -52,6 +52,8 @@ CODE_NAMES = frozenset(
     NAN INFINITY HUGE_VAL NULL abs min max range float int len math None True False""".split()
 )
 CODE_PREFIXES = ("gs_", "gearsym_", "M_")
+NOTE_LIMIT = 240
+"""Longest definition a generated comment quotes; a longer one is named with its length."""
 
 
 def reserved_name_problems(names) -> list[str]:
@@ -389,7 +391,7 @@ def build_kernel(
         fields, excitations = _time_terms(fields, t, late)
         if excitations:
             notes["excite"] = tuple(notes.get("excite", ())) + tuple(
-                f"{symbol} = {definition}   (a time term of the equations)" if len(str(definition)) <= 240
+                f"{symbol} = {definition}   (a time term of the equations)" if len(str(definition)) <= NOTE_LIMIT
                 else f"{symbol}: a time term of the equations ({len(str(definition))} characters)"
                 for symbol, definition in excitations)
             excite_angles, harmonics, excite, ex_out = _excite_block([d for _, d in excitations], hoist)
@@ -559,7 +561,7 @@ def _time_terms(exprs, t: sp.Symbol, late: set) -> tuple[list[sp.Expr], list[tup
         return named[e]
 
     def walk(e):
-        if not e.args or not isinstance(e, sp.Basic):
+        if not e.args:
             return e
         free = e.free_symbols
         if t not in free:

@@ -19,7 +19,7 @@ import sympy as sp
 
 from gearsym._version import __version__
 from gearsym.compile.abi import ABI_VERSION
-from gearsym.codegen.kernel import Kernel, build_kernel
+from gearsym.codegen.kernel import NOTE_LIMIT, Kernel, build_kernel
 from gearsym.codegen.printers import c_code, py_code
 from gearsym.errors import SettingsError
 from gearsym.paths import templates_dir
@@ -128,9 +128,6 @@ def _rate(k, i: int, printer) -> str:
             term = f"_f[{j}]" if e == 1 else f"({printer(e)})*_f[{j}]"
             code += f" + {term}" if code else term
     return code or "0.0"
-
-
-NOTE_LIMIT = 240
 
 
 def _notes(model) -> dict[str, tuple[str, ...]]:
