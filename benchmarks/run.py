@@ -190,12 +190,12 @@ def carried_sweep(points: int) -> dict:
         return bifurcation_diagram(system, start=0.5, stop=2.5, step=step, sweep="up",
                                    settings=Settings(steps=STEPS), ss=ss)
 
+    ours_values = [p.value for p in ours().points]   # also the warm-up
+
     def theirs():   # the floor over the same values and periods, its state carried too
         y = np.zeros(2)
         for p in ours_values:
             y = floor.run(system.with_params(omega=float(p)).params, y, 600, STEPS)
-
-    ours_values = [p.value for p in ours().points]
     seconds, floor_seconds = [], []
     for _ in range(3):   # interleaved, so that both see the same machine
         seconds.append(best(ours, 1))
