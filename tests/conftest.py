@@ -3,10 +3,56 @@
 from __future__ import annotations
 
 import os
+import shlex
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
+
+MEMO_CC = Path(__file__).parent / "tools" / "memo_cc.py"
+
+
+def _real_compiler() -> str | None:
+    """``$CC`` as the user set it, else the first system compiler gearsym would take (none: ziglang's or none)."""
+    if os.environ.get("CC", "").strip():
+        return os.environ["CC"]
+    if os.environ.get("GEARSYM_CC", "").strip().lower() == "zig":
+        return None
+    return next((shutil.which(name) for name in ("cc", "gcc", "clang") if shutil.which(name)), None)
+
+
+def pytest_configure(config):
+    """Run this session's compiles through tests/tools/memo_cc.py: an identical compile is done once.
+
+    ``$CC`` points at a front script for the whole run, subprocesses and workers included; the real
+    compiler behind it is the one gearsym would have chosen. Tests that are about the compiler set or
+    remove ``$CC`` themselves. ``GEARSYM_TEST_MEMO_CC=0`` runs the real compiler every time.
+    """
+    real = _real_compiler()
+    if real is None or os.environ.get("GEARSYM_TEST_MEMO_CC", "1") == "0" or hasattr(config, "workerinput"):
+        return
+    store = Path(tempfile.mkdtemp(prefix="gearsym-test-cc-"))
+    front = store / "cc"
+    front.write_text(f"#!/bin/sh\nexec {shlex.quote(sys.executable)} {shlex.quote(str(MEMO_CC))} \"$@\"\n")
+    front.chmod(0o755)
+    config._gearsym_memo_cc = (store, {k: os.environ.get(k) for k in ("CC", "GEARSYM_TEST_REAL_CC",
+                                                                        "GEARSYM_TEST_CC_STORE")})
+    os.environ.update(CC=str(front), GEARSYM_TEST_REAL_CC=real, GEARSYM_TEST_CC_STORE=str(store))
+
+
+def pytest_unconfigure(config):
+    memo = getattr(config, "_gearsym_memo_cc", None)
+    if memo is None:
+        return
+    store, saved = memo
+    for key, value in saved.items():
+        if value is None:
+            os.environ.pop(key, None)
+        else:
+            os.environ[key] = value
+    shutil.rmtree(store, ignore_errors=True)
 
 
 @pytest.fixture

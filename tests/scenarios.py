@@ -377,6 +377,16 @@ TINY_MAP = ["map", "kahraman_sdof", "--x", "omega", "0.8", "1.2", "3", "--y", "z
             "--transient", "20", "--record", "8", "--max-period", "4", "--steps", "64"]
 
 
+def _ctrl_c_as_default() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+INTERRUPTIBLE = {"preexec_fn": _ctrl_c_as_default}
+"""``subprocess.Popen`` keywords for a child that a test interrupts with SIGINT: a shell without job control
+starts background jobs with SIGINT ignored, the child inherits that, and Python then keeps it ignored (no
+KeyboardInterrupt ever comes). The child starts with the default action, so Python installs its handler."""
+
+
 def count_points(patch, calls: list[int], *, after: int | None = None, fail: bool = False) -> None:
     """Count (in ``calls``) the points a map computes, through its one-point task and its block task (lanes) alike,
     the blocks made of one lane each (so that a stop falls between any two points); with ``after``, stop as by

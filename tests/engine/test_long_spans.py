@@ -14,6 +14,7 @@ import gearsym
 import gearsym.engine.integrate as integrate
 from gearsym.engine.integrate import flow
 from gearsym.engine.settings import Settings
+from tests.scenarios import INTERRUPTIBLE
 
 ROOT = Path(__file__).parents[2]
 ODE = ROOT / "tests" / "data" / "ode"
@@ -67,7 +68,8 @@ def test_ctrl_c_stops_a_long_integration_promptly(tmp_path):
     err_path = tmp_path / "stderr.txt"
     with open(err_path, "w") as err_file:
         proc = subprocess.Popen([sys.executable, "-c", ANNOUNCING, "periodic", "neither_shaft", "--steps",
-                                 str(2**24)], stdout=subprocess.PIPE, stderr=err_file, text=True, cwd=ROOT)
+                                 str(2**24)], stdout=subprocess.PIPE, stderr=err_file, text=True, cwd=ROOT,
+                                **INTERRUPTIBLE)
         try:
             deadline = time.monotonic() + 300
             while "test: integrating" not in err_path.read_text() and proc.poll() is None \

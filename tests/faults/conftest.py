@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import tempfile
 
 import pytest
@@ -13,13 +14,20 @@ from gearsym.compile import cc
 from tests.faults.cache_support import OSCILLATOR
 
 
+def _real_compiler(patch) -> None:
+    """No ``$CC`` from the user's environment: the system compiler, through the suite's memoising front if it
+    runs (tests/conftest.py; the real compiler still builds each distinct source once)."""
+    if "GEARSYM_TEST_REAL_CC" not in os.environ:
+        patch.delenv("CC", raising=False)
+
+
 @pytest.fixture(scope="module")
 def private_cache(tmp_path_factory):
     """A module that uses this (``pytestmark = pytest.mark.usefixtures("private_cache")``) never touches the
     user's cache, even in tests that do not ask for a fresh one."""
     with pytest.MonkeyPatch.context() as patch:
         patch.setenv("GEARSYM_CACHE_DIR", str(tmp_path_factory.mktemp("module-cache")))
-        patch.delenv("CC", raising=False)
+        _real_compiler(patch)
         patch.delenv("GEARSYM_LOCK_TIMEOUT", raising=False)
         yield
 
@@ -38,10 +46,10 @@ def reference(oscillator):
 
 @pytest.fixture
 def fresh(tmp_path, monkeypatch):
-    """An empty private cache, the real compiler, and a private temporary directory."""
+    """An empty private cache, the system compiler, and a private temporary directory."""
     root = tmp_path / "cache"
     monkeypatch.setenv("GEARSYM_CACHE_DIR", str(root))
-    monkeypatch.delenv("CC", raising=False)
+    _real_compiler(monkeypatch)
     monkeypatch.delenv("GEARSYM_LOCK_TIMEOUT", raising=False)
     (tmp_path / "tmp").mkdir()
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))

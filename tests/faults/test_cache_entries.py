@@ -264,7 +264,7 @@ def test_an_entry_that_cannot_be_moved_aside_is_one_clear_error(store, good_libr
 # --- the command line: the orbit is right, one line is said, the next run heals ----------------------------------
 
 def _env(xdg: Path) -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items() if k not in ("GEARSYM_CACHE_DIR", "CC")}
+    env = {k: v for k, v in os.environ.items() if k != "GEARSYM_CACHE_DIR"}   # $CC: the suite's compiler
     return env | {"XDG_CACHE_HOME": str(xdg), "COLUMNS": "400"}
 
 

@@ -22,6 +22,7 @@ import pytest
 import gearsym
 from gearsym.cli.main import main
 from gearsym.io import atomic
+from tests.scenarios import INTERRUPTIBLE
 
 ROOT = Path(__file__).parents[2]
 LINEAR = str(ROOT / "tests" / "data" / "ode" / "linear_oscillator.toml")
@@ -252,7 +253,7 @@ def test_an_internal_error_is_one_line_without_debug(workdir, capsys, monkeypatc
 # --- real processes: signals and standard output ---------------------------------------------------
 
 def gearsym_process(*args, cwd, **kwargs):
-    return subprocess.Popen([sys.executable, "-m", "gearsym.cli.main", *args], cwd=cwd, **kwargs)
+    return subprocess.Popen([sys.executable, "-m", "gearsym.cli.main", *args], cwd=cwd, **INTERRUPTIBLE, **kwargs)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])

@@ -159,7 +159,7 @@ def test_periodic_never_runs_a_planted_constructor(derived, good, tmp_path):
     store.mkdir(parents=True, mode=0o700)
     key = mf.manifest_key(OSCILLATOR.read_bytes(), options={}, dimensional=False)
     mf.write_manifest(manifest_of(derived, key=key, source=str(OSCILLATOR)), directory=store)  # as a run leaves it
-    env = {k: v for k, v in os.environ.items() if k not in ("GEARSYM_CACHE_DIR", "CC")} | {"XDG_CACHE_HOME": str(xdg)}
+    env = {k: v for k, v in os.environ.items() if k != "GEARSYM_CACHE_DIR"} | {"XDG_CACHE_HOME": str(xdg)}
     cmd = [sys.executable, "-c", "import sys; from gearsym.cli.main import main; sys.exit(main())", "periodic",
            str(OSCILLATOR), "--json"]
     library = store / f"{good[0].key}.so"
