@@ -226,6 +226,53 @@ def orbit_quantities(system: System, orbit, *, settings: Settings = Settings()) 
     return run_quantities(system, orbit.state, 0.0, float(orbit.period), settings=settings)
 
 
+def motion_quantities(system: System, samples: np.ndarray, period: int, T: float, *,
+                      settings: Settings = Settings()) -> tuple[tuple[MeshSummary, ...], str]:
+    """The mesh quantities of a long-time motion sampled once per forcing period, and what they are over.
+
+    ``samples`` are the stroboscopic states at forcing phase 0 (a sweep point's record), ``period`` the motion's
+    period in forcing periods (0: none found), ``T`` the forcing period. A periodic motion is measured over one
+    period of its orbit, from the last sample (``"orbit (n T)"``). A motion with no period has no orbit: it is
+    measured over the recorded window, from the first sample to the last (``"window (k T, no period)"``), and the
+    values are those of that stretch only. With no samples, or a run that fails, there is nothing to measure: no
+    summaries, and the reason. A model without meshes gets ``((), "")``.
+    """
+    if not system.mesh_names:
+        return (), ""
+    samples = np.asarray(samples, dtype=float)
+    if period > 0 and len(samples):
+        start, span, over = samples[-1], period * T, f"orbit ({period} T)"
+    elif len(samples) >= 2:
+        start, span = samples[0], (len(samples) - 1) * T
+        over = f"window ({len(samples) - 1} T, no period)"
+    else:
+        return (), "not measured: no recorded motion"
+    try:
+        return run_quantities(system, start, 0.0, span, settings=settings).meshes, over
+    except IntegrationError as err:
+        return (), f"not measured: {err.problems[0]}"
+
+
+def mesh_history(system: System, t, y) -> tuple[np.ndarray, np.ndarray]:
+    """``(forces, dtes)`` of each mesh at each sample of a run (``t`` shape ``(m,)``, ``y`` shape ``(n, m)``, as
+    :func:`gearsym.engine.simulate.simulate` gives them): each of shape ``(n_mesh, m)``, in the model's units, from
+    the generated code (:meth:`~gearsym.compile.system.System.mesh_state`, the sides each sample lies on).
+
+    Raises
+    ------
+    NoMeshError
+        The model has no meshes.
+    """
+    system.require_meshes("mesh force history")
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    forces = np.empty((len(system.mesh_names), len(t)))
+    dtes = np.empty_like(forces)
+    for k in range(len(t)):
+        forces[:, k], dtes[:, k], _ = system.mesh_state(float(t[k]), y[:, k])
+    return forces, dtes
+
+
 UNITS = ("model", "physical")
 """The units a result is given in: the model's own (dimensionless for a derived train) or SI-derived."""
 

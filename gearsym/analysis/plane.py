@@ -12,7 +12,16 @@ one point of a bifurcation diagram (:func:`gearsym.analysis.sweep.sweep_point`):
   ``log |mu_max| / (n T)`` from the monodromy (saltation included) of a
   period-n orbit, otherwise from one tangent vector carried through
   ``record`` more periods with QR renormalisation
-  (:mod:`gearsym.analysis.lyapunov`).
+  (:mod:`gearsym.analysis.lyapunov`);
+* for a gear train (a model with meshes), the mesh quantities of the motion
+  (:func:`gearsym.analysis.gear_quantities.motion_quantities`): over one period
+  of its orbit for a periodic motion, over the recorded window for one with no
+  period (``nan`` for a failed point). ``dynamic_factor`` is the largest
+  ``K_v = max W / W_static`` of the meshes, ``contact_loss`` the largest
+  fraction of time out of drive contact, and ``regime`` the most severe impact
+  regime, as its index in :data:`~gearsym.analysis.gear_quantities.REGIMES`
+  (0 ``no-impact``, 1 ``single-sided``, 2 ``double-sided``). A model without
+  meshes is refused (:class:`~gearsym.errors.NoMeshError`).
 
 Each point also carries the motion label of :mod:`gearsym.analysis.classify`
 (``period-n``, ``quasi-periodic``, ``chaotic``, ``unresolved``,
@@ -35,6 +44,7 @@ from numbers import Integral, Real
 import numpy as np
 
 from gearsym.analysis.classify import ClassifySettings
+from gearsym.analysis.gear_quantities import REGIMES
 from gearsym.analysis.shooting import forcing_period_of
 from gearsym.analysis.lanes import periods_in_lanes, uses_lanes
 from gearsym.analysis.sweep import SweepSettings, failed_point, periods_per_call, point_of_samples, sweep_point
@@ -46,7 +56,9 @@ from gearsym.engine.lanes import LANES
 from gearsym.engine.settings import Settings
 from gearsym.errors import ArgumentError, ParameterError, SettingsError
 
-QUANTITIES = ("period", "lambda1")
+MESH_QUANTITIES = ("dynamic_factor", "contact_loss", "regime")
+"""The quantities of a gear train's meshes (a model without meshes has none)."""
+QUANTITIES = ("period", "lambda1", *MESH_QUANTITIES)
 MAX_POINTS = 1_000_000
 MAX_PERIODS = 10**7
 
@@ -95,7 +107,7 @@ class PlaneSettings:
 
     Attributes
     ----------
-    quantity : {"period", "lambda1"}
+    quantity : {"period", "lambda1", "dynamic_factor", "contact_loss", "regime"}
     transient : int
         Forcing periods run before anything is recorded.
     record : int
@@ -274,14 +286,30 @@ def evaluate_lanes(systems: list[System], settings: Settings, plane: PlaneSettin
 
 def _sweep_settings(plane: PlaneSettings) -> tuple[SweepSettings, ClassifySettings]:
     ss = SweepSettings(transient=plane.transient, record=plane.record, settle=0,
-                       lyapunov_periods=plane.record if plane.quantity == "lambda1" else 0)
+                       lyapunov_periods=plane.record if plane.quantity == "lambda1" else 0,
+                       mesh_quantities=plane.quantity in MESH_QUANTITIES)
     return ss, ClassifySettings(period_tol=plane.tol, max_period=plane.max_period)
 
 
 def _value_of(point, plane: PlaneSettings) -> tuple[float, str]:
     if plane.quantity == "period":
         return (float(point.motion.period) if point.motion.period else math.nan), point.label
+    if plane.quantity in MESH_QUANTITIES:
+        return mesh_value(point.quantities, plane.quantity), point.label
     return point.lambda1, point.label
+
+
+def mesh_value(quantities, quantity: str) -> float:
+    """The map's value of a mesh quantity from a point's :class:`~gearsym.analysis.gear_quantities.MeshSummary`
+    of each mesh: the largest ``K_v`` or contact loss, or the index of the most severe regime; ``nan`` with none
+    (a ``K_v`` that is ``nan`` for a mesh, its static force not positive, counts as none)."""
+    if quantity == "regime":
+        values = [float(REGIMES.index(q.regime)) for q in quantities]
+    elif quantity == "dynamic_factor":
+        values = [q.dynamic_factor for q in quantities if math.isfinite(q.dynamic_factor)]
+    else:
+        values = [q.contact_loss for q in quantities]
+    return max(values) if values else math.nan
 
 
 def _points(shared: tuple, block: tuple) -> list[PlanePoint]:
@@ -376,6 +404,8 @@ def parameter_plane(system: System, x: Axis, y: Axis, *, settings: Settings = Se
         if not isinstance(value, kind):
             raise SettingsError(f"expected a {kind.__name__}, not {value!r}")
     check_plane(system, x, y)
+    if plane.quantity in MESH_QUANTITIES:
+        system.require_meshes(f"{plane.quantity.replace('_', ' ')} (a map of a mesh quantity)")
     if plane.start is not None and len(plane.start) != system.n_state:
         raise SettingsError(f"start must have {system.n_state} entries ({', '.join(system.state_names)}), "
                             f"not {len(plane.start)}")

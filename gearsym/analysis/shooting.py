@@ -102,6 +102,7 @@ class PeriodicOrbit:
             "amplitude": self.amplitude,
             "multipliers": [[float(z.real), float(z.imag)] for z in self.multipliers],
             "stable": self.stable, "bifurcation": self.label, "residual": self.residual, "params": self.params,
+            "monodromy": None if self.monodromy is None else [[float(v) for v in row] for row in self.monodromy],
         }
 
     def columns(self) -> list[str]:

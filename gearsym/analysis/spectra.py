@@ -16,6 +16,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from gearsym.analysis.gear_quantities import mesh_history
 from gearsym.analysis.lyapunov import advance, start_state
 from gearsym.compile.inputs import real_problem
 from gearsym.compile.system import System
@@ -144,6 +145,13 @@ class TimeSeries:
     events : Events
         Every switching crossing within the record.
     period : float or None
+    mesh_names : tuple of str
+        A gear train's meshes (empty for a model without meshes).
+    forces, dtes : ndarray or None
+        A gear train's mesh force and dynamic transmission error at each sample, shape ``(n_mesh, m)``, in the
+        model's units (:func:`gearsym.analysis.gear_quantities.mesh_history`); ``None`` without meshes.
+    force_spectrum : Spectrum or None
+        The amplitude spectrum of each mesh force (rows as ``forces``), as :attr:`spectrum` is of the states.
     """
 
     t: np.ndarray
@@ -154,6 +162,10 @@ class TimeSeries:
     period: float | None
     state_names: tuple[str, ...] = ()
     params: dict = field(default_factory=dict)
+    mesh_names: tuple[str, ...] = ()
+    forces: np.ndarray | None = field(default=None, repr=False)
+    dtes: np.ndarray | None = field(default=None, repr=False)
+    force_spectrum: Spectrum | None = field(default=None, repr=False)
 
     def _names(self) -> list[str]:
         return list(self.state_names) if len(self.state_names) == len(self.y) else [f"y{k}" for k in range(len(self.y))]
@@ -230,7 +242,12 @@ def timeseries(system: System, y0=None, *, settings: Settings = Settings(),
         raise IntegrationError(sim.message, status=sim.status)
     spec = amplitude_spectrum(sim.y[:, :-1], unit / ts.samples_per_period, unit_period=T)
     strobe = sim.y[:, ::every].T.copy() if T is not None else np.empty((0, system.n_state))
-    return TimeSeries(sim.t, sim.y, strobe, spec, sim.events, T, system.state_names, dict(system.params))
+    forces = dtes = force_spec = None
+    if system.mesh_names:
+        forces, dtes = mesh_history(system, sim.t, sim.y)
+        force_spec = amplitude_spectrum(forces[:, :-1], unit / ts.samples_per_period, unit_period=T)
+    return TimeSeries(sim.t, sim.y, strobe, spec, sim.events, T, system.state_names, dict(system.params),
+                      tuple(system.mesh_names), forces, dtes, force_spec)
 
 
 __all__ = ["Spectrum", "TimeSeries", "TimeSeriesSettings", "amplitude_spectrum", "timeseries"]

@@ -27,6 +27,7 @@ import numpy as np
 
 from gearsym.analysis.classify import ClassifySettings, Motion, classify, detect_period
 from gearsym.analysis.floquet import multipliers
+from gearsym.analysis.gear_quantities import motion_quantities
 from gearsym.analysis.lyapunov import block_statistics, initial_vectors, start_state, tangent_run
 from gearsym.analysis.progress import progress_bar
 from gearsym.analysis.shooting import forcing_period_of
@@ -70,6 +71,11 @@ class SweepSettings:
         A state whose largest entry exceeds this in size is ``divergent``.
     progress : bool
         A progress bar (points done, rate, ETA) on a terminal.
+    mesh_quantities : bool
+        For a gear train (a model with meshes), also measure each point's motion per mesh: max force, K_v,
+        contact loss and regime (:func:`gearsym.analysis.gear_quantities.motion_quantities`; one more run of
+        the orbit's period, or of the recorded window for a motion with no period). A model without meshes
+        has none, whatever this says.
     """
 
     transient: int = 1000
@@ -78,12 +84,14 @@ class SweepSettings:
     settle: int = 10000
     bound: float = 1e6
     progress: bool = False
+    mesh_quantities: bool = True
 
     def __post_init__(self) -> None:
         problems: list[str] = []
         check_fields(problems, {f.name: getattr(self, f.name) for f in fields(self)}, {
             "transient": ("whole", 0, 10**8), "record": ("whole", 2, 10**6), "lyapunov_periods": ("whole", 0, 10**8),
-            "settle": ("whole", 0, 10**8), "bound": ("positive",), "progress": ("flag",)})
+            "settle": ("whole", 0, 10**8), "bound": ("positive",), "progress": ("flag",),
+            "mesh_quantities": ("flag",)})
         if not problems and self.lyapunov_periods and self.lyapunov_periods < 20:
             problems.append(f"lyapunov_periods = {self.lyapunov_periods}: at least 20 (one per block of the error "
                             "estimate), or 0 for none")
@@ -112,6 +120,12 @@ class SweepPoint:
         The forcing period at this value.
     final_state : ndarray
         The state the next point starts from (at phase 0).
+    quantities : tuple of MeshSummary
+        A gear train's: each mesh's quantities (:class:`~gearsym.analysis.gear_quantities.MeshSummary`) over
+        ``quantities_over``; empty when not measured.
+    quantities_over : str
+        What they were measured over (``"orbit (n T)"``, ``"window (k T, no period)"``), or why there are none
+        (``"not measured: ..."``); empty for a model without meshes.
     """
 
     sweep: str
@@ -122,6 +136,8 @@ class SweepPoint:
     lambda1_error: float
     period: float
     final_state: np.ndarray = field(repr=False)
+    quantities: tuple = ()
+    quantities_over: str = ""
 
     @property
     def label(self) -> str:
@@ -141,15 +157,22 @@ class SweepTable:
     state_names: tuple[str, ...]
     complete: bool = True
     settings: SweepSettings = SweepSettings()
+    meshes: tuple[str, ...] = ()
+    """The meshes whose quantities the table has columns for (a gear train's, with ``mesh_quantities``)."""
 
     def sweep(self, name: str) -> tuple[SweepPoint, ...]:
         """The points of one sweep (``"up"``, ``"down"`` or ``"fixed"``)."""
         return tuple(p for p in self.points if p.sweep == name)
 
     def columns(self) -> list[str]:
-        """The table's columns: one row per stroboscopic sample."""
+        """The table's columns: one row per stroboscopic sample; for a gear train, then ``max_force_<mesh>``,
+        ``K_v_<mesh>``, ``contact_loss_<mesh>``, ``regime_<mesh>`` of each mesh and ``quantities_over`` (the
+        point's values, repeated on each of its rows; empty cells where not measured, and the reason)."""
+        from gearsym.io.tables import MESH_COLUMNS
+
         return ["sweep", self.param, "sample", *self.state_names, "label", "period", "lambda1", "lambda1_per_period",
-                "lambda1_error", "reason"]
+                "lambda1_error", "reason", *[f"{c}_{m}" for m in self.meshes for c in MESH_COLUMNS],
+                *(["quantities_over"] if self.meshes else [])]
 
     def rows(self) -> list[list]:
         """The CSV table's rows, one per sample (see :meth:`iter_rows`)."""
@@ -179,12 +202,25 @@ class SweepTable:
         for p in self.points:
             head = [p.sweep, p.value]
             tail = [p.motion.label, p.motion.period, p.lambda1, p.lambda1_per_period, p.lambda1_error,
-                    p.motion.reason]
+                    p.motion.reason, *self._mesh_cells(p)]
             if len(p.samples):
                 for k, s in enumerate(p.samples):
                     yield [*head, k, *[float(v) for v in s], *tail]
             else:
                 yield [*head, None, *[math.nan] * len(self.state_names), *tail]
+
+
+    def _mesh_cells(self, p: SweepPoint) -> list:
+        """The point's per-mesh cells and ``quantities_over`` (none for a table without meshes)."""
+        if not self.meshes:
+            return []
+        found = {q.mesh: q for q in p.quantities}
+        cells: list = []
+        for m in self.meshes:
+            q = found.get(m)
+            cells += [None] * 4 if q is None else [float(q.max_force), float(q.dynamic_factor),
+                                                    float(q.contact_loss), q.regime]
+        return [*cells, p.quantities_over or f"not measured: {p.motion.label}"]
 
 
 def parameter_values(start: float, stop: float, step: float) -> np.ndarray:
@@ -358,7 +394,10 @@ def point_of_samples(system: System, samples: np.ndarray, *, sweep: str, value: 
                 motion, samples, lam, err, y = _measure(system, samples, T, settings, ss, cs)
         if extra:
             motion = Motion(motion.label, motion.period, f"{motion.reason} (after {extra} more periods of transient)")
-        return SweepPoint(sweep, value, motion, samples, lam, err, T, y)
+        quantities, over = (), ""
+        if ss.mesh_quantities and system.mesh_names:
+            quantities, over = motion_quantities(system, samples, motion.period, T, settings=settings)
+        return SweepPoint(sweep, value, motion, samples, lam, err, T, y, quantities, over)
     except (_Divergent, IntegrationError) as why:
         return failed_point(system, why, sweep=sweep, value=value)
 
@@ -474,7 +513,8 @@ def bifurcation_diagram(system: System, *, param: str = "omega", start: float, s
     total = sum(len(v) for _, v in runs)
 
     def table(complete: bool) -> SweepTable:
-        return SweepTable(param, tuple(done), system.state_names, complete, ss)
+        meshes = tuple(system.mesh_names) if ss.mesh_quantities else ()
+        return SweepTable(param, tuple(done), system.state_names, complete, ss, meshes)
 
     try:
         with progress_bar(total, enabled=ss.progress, desc=runs[0][0]) as bar:

@@ -364,8 +364,9 @@ def add_timeseries(sub) -> None:
              help="upper limit of the spectrum panel, in forcing frequencies (default 5)")
     o.add(p, o.TABLE, o.FORMAT)
     v.option(p, "--spectrum-out", rule=o.TABLE.rule, default=None,
-             help="table of the amplitude spectrum (frequency and every state): X.csv, or X.mat with --format mat")
-    o.add(p, o.PLOT)
+             help="table of the amplitude spectrum (frequency, every state and, for a gear train, every mesh "
+                  "force): X.csv, or X.mat with --format mat")
+    o.add(p, o.PLOT, o.UNITS)
     v.cross(p, o.format_agrees, needs=("out", "spectrum_out", "format"))
     p.set_defaults(run=run_timeseries)
 
@@ -378,30 +379,55 @@ def run_timeseries(args) -> int:
     ts = TimeSeriesSettings(transient=args.transient, duration=args.duration,
                             samples_per_period=args.samples_per_period)
     model, system, coordinate = _build(args, forced=False)
+    scales = system.physical_scales() if args.units == "physical" else None   # refused before the work
     settings = _settings(args)
     series = timeseries(system, args.y0, settings=settings, ts=ts)
     with DeferredSignals() as deferred:
         spec = series.spectrum
         name = system.state_names[coordinate]
+        units = _series_units(system, series, scales)
+        freq = spec.frequency * units["frequency_factor"]
         peaks = sorted(range(1, len(spec.frequency)), key=lambda k: -spec.amplitude[coordinate, k])[:5]
         say(f"{model.name}: {len(series.t)} samples over {args.duration:g} "
               f"{'reference periods' if series.period else 'time units'}, {len(series.events)} switching crossings, "
               f"{len(series.poincare)} Poincaré points")
-        say(f"largest spectral lines of {name} ({spec.unit}): "
-              + ", ".join(f"{spec.frequency[k]:.4g} ({spec.amplitude[coordinate, k]:.4g})" for k in sorted(peaks)))
+        say(f"largest spectral lines of {name} ({units['frequency']}): "
+              + ", ".join(f"{freq[k]:.4g} ({spec.amplitude[coordinate, k]:.4g})" for k in sorted(peaks)))
+        forces = dtes = amps = None
+        if series.mesh_names:
+            forces, dtes = series.forces * units["force_factor"], series.dtes * units["dte_factor"]
+            amps = series.force_spectrum.amplitude * units["force_factor"]
+            for j, mesh in enumerate(series.mesh_names):
+                top = sorted(sorted(range(1, len(freq)), key=lambda k: -amps[j, k])[:5])
+                say(f"largest spectral lines of the force of mesh {mesh} ({units['frequency']}; {units['force']}): "
+                    + ", ".join(f"{freq[k]:.4g} ({amps[j, k]:.4g})" for k in top))
+        mesh_columns = [f"{what}_{m}" for what in ("force", "dte") for m in series.mesh_names]
         meta = model_meta(model, args.argv, args.option) | {
             "kind": "time series", "params": system.params, "settings": settings.as_dict(),
             "transient": args.transient, "duration": args.duration, "samples_per_period": args.samples_per_period,
-            "period": series.period}
+            "period": series.period, "units": args.units, "column_units": {
+                "t": units["time"], **{s: "model" for s in system.state_names},
+                **{f"force_{m}": units["force"] for m in series.mesh_names},
+                **{f"dte_{m}": units["dte"] for m in series.mesh_names}}}
+        if scales is not None:
+            meta["physical"] = {"scales": scales}
         writers = []
         if args.out is not None:
-            history = ([float(t), *[float(x) for x in y]] for t, y in zip(series.t, series.y.T))
-            writers.append(lambda: write_result(args.out, ["t", *system.state_names], history, meta))
+            times = series.t * units["time_factor"]
+            history = ([float(times[k]), *[float(x) for x in series.y[:, k]],
+                        *([] if forces is None else [*map(float, forces[:, k]), *map(float, dtes[:, k])])]
+                       for k in range(len(times)))
+            writers.append(lambda: write_result(args.out, ["t", *system.state_names, *mesh_columns], history, meta))
         if args.spectrum_out is not None:
-            lines = ([float(f), *[float(a) for a in amp]] for f, amp in zip(spec.frequency, spec.amplitude.T))
-            writers.append(lambda: write_result(args.spectrum_out, ["frequency", *system.state_names], lines,
-                                               meta | {"kind": "amplitude spectrum", "frequency_unit": spec.unit,
-                                                       "mean_removed": True, "window": "rectangular"}))
+            lines = ([float(freq[k]), *[float(a) for a in spec.amplitude[:, k]],
+                      *([] if amps is None else map(float, amps[:, k]))] for k in range(len(freq)))
+            force_columns = [f"force_{m}" for m in series.mesh_names]
+            writers.append(lambda: write_result(
+                args.spectrum_out, ["frequency", *system.state_names, *force_columns], lines,
+                meta | {"kind": "amplitude spectrum", "frequency_unit": units["frequency"], "mean_removed": True,
+                        "window": "rectangular", "column_units": {
+                            "frequency": units["frequency"], **{s: "model" for s in system.state_names},
+                            **{c: units["force"] for c in force_columns}}}))
         if args.plot is not None:
             from gearsym.plot.timeseries import plot_timeseries
 
@@ -410,6 +436,19 @@ def run_timeseries(args) -> int:
                                                     window=args.window, max_frequency=args.max_frequency)])
         written = write_each(writers)
     return _finish(None, written, "", deferred)
+
+
+def _series_units(system, series, scales) -> dict:
+    """The units of a time series' outputs and the factors from the model's: time, frequency, force and DTE (in
+    s, Hz, N and um with ``scales``, :meth:`~gearsym.compile.system.System.physical_scales`)."""
+    spec = series.spectrum.unit
+    if scales is None:
+        return {"time": "model", "frequency": spec, "force": "model", "dte": "model", "time_factor": 1.0,
+                "frequency_factor": 1.0, "force_factor": 1.0, "dte_factor": 1.0}
+    per = series.period if series.period else 1.0   # the spectrum's unit: cycles per reference period, or per unit
+    return {"time": "s", "frequency": "Hz", "force": "N", "dte": "um", "time_factor": scales["time"],
+            "frequency_factor": 1.0 / (per * scales["time"]), "force_factor": scales["force"],
+            "dte_factor": scales["length"] * 1e6}
 
 
 COMMANDS = (add_bifurcation, add_poincare, add_lyapunov, add_timeseries)

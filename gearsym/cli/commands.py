@@ -198,8 +198,10 @@ def run_periodic(args) -> int:
     data = orbit.as_dict() | {"model": model.name, "hash": model.model_hash, "units": args.units}
     meshes = []
     if system.mesh_names and orbit.converged:
-        meshes = [summary_in_units(m, scales) for m in orbit_quantities(system, orbit, settings=settings).meshes]
+        run = orbit_quantities(system, orbit, settings=settings)
+        meshes = [summary_in_units(m, scales) for m in run.meshes]
         data["meshes"] = meshes
+        data["mesh_span"] = [run.t0, run.t1]   # what the quantities are over: one period, in model time
     if scales is not None:
         data["physical"] = {"scales": scales, "period_s": orbit.period * scales["time"]}
         if "omega" in system.params:

@@ -25,6 +25,9 @@ from gearsym.cli import validate as v
 from gearsym.io import paths
 from gearsym.io.terminal import say
 
+MESH_QUANTITIES = ("dynamic_factor", "contact_loss", "regime")
+"""The map quantities of a gear train's meshes (gearsym.analysis.plane.MESH_QUANTITIES; not imported: the parser
+stays light)."""
 MAX_GRID = 1_000_000
 """Points of a map."""
 MAX_SPAN_STEPS = 2**31 - 1
@@ -95,9 +98,13 @@ def _cross(args) -> list[str]:
 def add_map(sub) -> None:
     p = sub.add_parser("map", help="a quantity of the long-time motion over two parameters: heat map and motion labels")
     o.add(p, o.MODEL, o.OPTION, o.MAP_X, o.MAP_Y)
-    p.add_argument("--quantity", choices=("period", "lambda1"), default="period",
+    p.add_argument("--quantity", choices=("period", "lambda1", *MESH_QUANTITIES), default="period",
                    help="period: the motion's period in forcing periods (stroboscopic samples); "
-                        "lambda1: the largest Lyapunov exponent (default period)")
+                        "lambda1: the largest Lyapunov exponent; a gear train's dynamic_factor (the largest K_v "
+                        "of its meshes), contact_loss (the largest fraction of time out of drive contact) or "
+                        "regime (the most severe impact regime: 0 no-impact, 1 single-sided, 2 double-sided), "
+                        "over the orbit's period, or the recorded window for a motion with no period "
+                        "(default period)")
     o.add(p, o.SET, o.STEPS, o.TRANSIENT_PERIODS, o.RECORD, o.MAX_PERIOD, o.WORKERS, o.SCHEDULER, o.TABLE, o.FORMAT,
           o.PLOT, o.RESUME, o.OVERWRITE, o.MAX_POINTS, o.TIME_LIMIT, o.QUIET)
     v.cross(p, o.format_agrees, needs=("out", "format"))
@@ -151,6 +158,12 @@ class _Rows:
             return f"has '{label[:40]}', not a motion label"
         if self.quantity == "period":
             fits = (n == 0 and math.isnan(value)) or (n > 0 and value == n)
+        elif self.quantity == "regime":
+            fits = math.isnan(value) or value in (0.0, 1.0, 2.0)
+        elif self.quantity == "contact_loss":
+            fits = math.isnan(value) or 0.0 <= value <= 1.0
+        elif self.quantity == "dynamic_factor":
+            fits = math.isnan(value) or (math.isfinite(value) and value > 0)
         else:
             fits = math.isfinite(value) or math.isnan(value)
         if not fits:
@@ -205,6 +218,8 @@ def _map(args, executor) -> int:
     system = v.configure(system, args.set)
     x, y = Axis(*args.x), Axis(*args.y)
     check_plane(system, x, y)
+    if args.quantity in MESH_QUANTITIES:   # before the work, and before a partial table is written
+        system.require_meshes(f"{args.quantity.replace('_', ' ')} (a map of a mesh quantity)")
     settings = Settings(steps=args.steps)
     plane = PlaneSettings(quantity=args.quantity, max_period=args.max_period, **o.given(args, "transient", "record"))
     columns = _columns(x.param, y.param, args.quantity)

@@ -17,7 +17,10 @@ from gearsym.plot.figures import figure_format, save  # noqa: E402
 from gearsym.plot.style import motion_colour, styled, symbol, title_lines  # noqa: E402
 
 APERIODIC = ("quasi-periodic", "chaotic", "unresolved")
-QUANTITY_LABELS = {"period": "period (forcing periods)", "lambda1": "largest Lyapunov exponent λ1"}
+QUANTITY_LABELS = {"period": "period (forcing periods)", "lambda1": "largest Lyapunov exponent λ1",
+                   "dynamic_factor": "dynamic factor $K_v$ (largest of the meshes)",
+                   "contact_loss": "contact-loss fraction (largest of the meshes)",
+                   "regime": "impact regime (0 no-impact, 1 single-sided, 2 double-sided)"}
 
 
 def _label_order(labels: set[str]) -> list[str]:
