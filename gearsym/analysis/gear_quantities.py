@@ -282,6 +282,17 @@ def frequency_hz(omega: float, scales: dict[str, float]) -> float:
     return float(omega) / scales["time"] / (2.0 * np.pi)
 
 
+RPM_MISSING = ("the model file names no operating.rpm_of (the member whose shaft speed a frequency in rpm is "
+               "of), so the frequency is given in Hz only")
+"""Why a physical result has no frequency in rpm."""
+
+
+def frequency_rpm(omega: float, scales: dict[str, float]) -> float | None:
+    """A model angular frequency (``omega``, the first mesh's) as the shaft speed in rpm of the member that the
+    model file's ``operating.rpm_of`` names (``scales["rpm"]``); ``None`` when it names none."""
+    return None if "rpm" not in scales else float(omega) * scales["rpm"]
+
+
 def summary_in_units(mesh: MeshSummary, scales: dict[str, float] | None) -> dict:
     """:meth:`MeshSummary.as_dict` in the model's units (``scales`` ``None``) or physical ones: forces in N, the
     DTE in um, impact velocities in m/s; fractions, counts and the dynamic factor have no unit."""

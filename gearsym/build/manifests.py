@@ -12,6 +12,7 @@ in-memory model's manifest key hashes in place of a file's bytes.
 from __future__ import annotations
 
 import hashlib
+import math
 from typing import Any
 
 from gearsym.compile.domains import ParameterCheck, Rule
@@ -105,7 +106,7 @@ def physical_scales(model) -> dict:
             "masses, mesh stiffness or length scale) to give times in s, lengths in um and forces in N")}
     nd = model.nondim
     if nd is None:
-        return {"scales": {"time": 1.0, "length": 1.0, "force": 1.0}, "scales_missing": ""}
+        return with_rpm(model, {"scales": {"time": 1.0, "length": 1.0, "force": 1.0}, "scales_missing": ""})
     import sympy as sp
 
     physical = model.lagrange.catalogue.values
@@ -117,8 +118,18 @@ def physical_scales(model) -> dict:
         return {"scales": None, "scales_missing": f"{model.name} has no physical value for {', '.join(missing)}, "
                                                   "which the physical scales are computed from"}
     length = nd.scale_values(physical)["L_ref"]
-    return {"scales": {"time": 1.0 / nd.omega_ref(physical), "length": length,
-                       "force": float(physical[sc.stiffness]) * length}, "scales_missing": ""}
+    return with_rpm(model, {"scales": {"time": 1.0 / nd.omega_ref(physical), "length": length,
+                                       "force": float(physical[sc.stiffness]) * length}, "scales_missing": ""})
+
+
+def with_rpm(model, found: dict) -> dict:
+    """``found`` with the rpm scale, for a train whose file names ``operating.rpm_of``: ``scales["rpm"]``, the
+    member's shaft speed in rpm per unit of the model's ``omega`` (the first mesh's frequency), and ``rpm_of``."""
+    train = model.train
+    if not train.rpm_of or found["scales"] is None or train.rpm_ratio is None:
+        return found
+    per_omega = train.rpm_ratio / found["scales"]["time"] * 60.0 / (2.0 * math.pi)   # rad/s of the mesh -> rpm
+    return found | {"scales": found["scales"] | {"rpm": per_omega}, "rpm_of": train.rpm_of}
 
 
 def parameter_check(model) -> ParameterCheck | None:

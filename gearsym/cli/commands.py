@@ -188,7 +188,8 @@ def run_periodic(args) -> int:
     from gearsym.io.tables import dumps
     from gearsym.build import open_model
 
-    from gearsym.analysis.gear_quantities import frequency_hz, orbit_quantities, summary_in_units
+    from gearsym.analysis.gear_quantities import (RPM_MISSING, frequency_hz, frequency_rpm, orbit_quantities,
+                                                  summary_in_units)
 
     system, model = open_model(args.model, options=args.option, backend="c", forced=True)
     system = v.configure(system, args.set)
@@ -206,6 +207,9 @@ def run_periodic(args) -> int:
         data["physical"] = {"scales": scales, "period_s": orbit.period * scales["time"]}
         if "omega" in system.params:
             data["physical"]["omega_hz"] = frequency_hz(system.params["omega"], scales)
+            rpm = frequency_rpm(system.params["omega"], scales)
+            data["physical"] |= ({"rpm_missing": RPM_MISSING} if rpm is None else
+                                 {"omega_rpm": rpm, "rpm_of": system.rpm_of})
     if args.json:
         say(dumps(data))
     else:
@@ -219,6 +223,10 @@ def run_periodic(args) -> int:
         say("multipliers: " + ", ".join(f"{z.real:.8g}{z.imag:+.8g}j (|{abs(z):.6g}|)" for z in orbit.multipliers))
         say({True: "stable", False: f"unstable ({orbit.label})", None: "stability not judged (not converged)"}[
             orbit.stable])
+        if "omega_hz" in data.get("physical", {}):
+            ph = data["physical"]
+            say(f"omega = {ph['omega_hz']:.8g} Hz (mesh frequency), period {ph['period_s']:.8g} s"
+                + (f", {ph['omega_rpm']:.8g} rpm of {ph['rpm_of']}" if "omega_rpm" in ph else ""))
         for m in meshes:
             unit = m["units"]
             say(f"mesh {m['mesh']}: {m['regime']}, contact loss {100 * m['contact_loss']:.4g} %, "

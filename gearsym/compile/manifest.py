@@ -90,6 +90,9 @@ class Manifest:
         nondimensionalisation at the model file's physical values; ``None`` without physical parameters.
     scales_missing : str
         Why there are no scales (empty when there are).
+    rpm_of : str
+        The member whose shaft speed ``scales["rpm"]`` gives in rpm per unit of ``omega`` (the model file's
+        ``operating.rpm_of``); empty when the file names none.
     """
 
     key: str
@@ -110,6 +113,7 @@ class Manifest:
     source: str = ""
     scales: dict[str, float] | None = None
     scales_missing: str = ""
+    rpm_of: str = ""
 
     def __post_init__(self) -> None:
         problems = []
@@ -119,7 +123,7 @@ class Manifest:
             problems.append(f"a kind in {KINDS}, not {self.kind!r}")
         if set(self.defaults) != set(self.param_names):
             problems.append("a default value for each parameter and no other")
-        for name in ("name", "title", "model_hash", "c_source", "py_source", "source"):
+        for name in ("name", "title", "model_hash", "c_source", "py_source", "source", "rpm_of"):
             if not isinstance(getattr(self, name), str):
                 problems.append(f"{name} as text")
         if problems:
@@ -135,7 +139,7 @@ class Manifest:
                 "gearsym_version": __version__, "abi_version": ABI_VERSION,
                 "c_source": self.c_source, "py_source": self.py_source,
                 "scales": None if self.scales is None else {k: float(v) for k, v in self.scales.items()},
-                "scales_missing": self.scales_missing}
+                "scales_missing": self.scales_missing, "rpm_of": self.rpm_of}
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "Manifest":
@@ -155,7 +159,7 @@ class Manifest:
                    data["forced"], data["dimensional"], dict(data["options"]), data["c_source"], data["py_source"],
                    data.get("source", ""),
                    None if data.get("scales") is None else {k: float(v) for k, v in dict(data["scales"]).items()},
-                   str(data.get("scales_missing", "")))
+                   str(data.get("scales_missing", "")), str(data.get("rpm_of", "")))
 
 
 def _texts(values: Any) -> list[str]:

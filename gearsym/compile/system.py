@@ -78,6 +78,8 @@ class System:
     scales: dict[str, float] | None = field(default=None, repr=False)
     """The physical size of one unit of time (s), length (m) and force (N); ``None`` without physical parameters."""
     scales_missing: str = field(default="", repr=False)
+    rpm_of: str = field(default="", repr=False)
+    """The member whose shaft speed ``scales["rpm"]`` is of (the model file's ``operating.rpm_of``)."""
 
     @property
     def backend(self) -> str:
@@ -264,7 +266,7 @@ class System:
         state = {"name": self.name, "model_hash": self.model_hash, "library": library,
                  "names": (self.state_names, self.param_names, self.switching_names), "params": dict(self.params),
                  "p": np.array(self.p), "check": self.check, "forced": self.forced, "scales": self.scales,
-                 "scales_missing": self.scales_missing}
+                 "scales_missing": self.scales_missing, "rpm_of": self.rpm_of}
         return (_restore, (state,))
 
     def with_params(self, **changes: float) -> "System":
@@ -294,7 +296,7 @@ def _restore(state: dict) -> System:
         library = reopen_python(where[0], state["name"], state["model_hash"])
     return System(state["name"], state["model_hash"], library, *state["names"], state["params"],
                   np.array(state["p"], dtype=float), state["check"], state["forced"], state.get("scales"),
-                  state.get("scales_missing", ""))
+                  state.get("scales_missing", ""), state.get("rpm_of", ""))
 
 
 def _evaluate(library, names, params: dict[str, float]) -> tuple[np.ndarray, str | None]:
@@ -390,4 +392,4 @@ def system_from_manifest(manifest, *, backend: str = "c", params: dict[str, floa
     values = dict(manifest.defaults) | dict(params or {})
     vector = _parameter_vector(library, names[1], {}, values, manifest.check, forced=manifest.forced)
     return System(manifest.name, manifest.model_hash, library, *names, vector["params"], vector["p"], manifest.check,
-                  manifest.forced, manifest.scales, manifest.scales_missing)
+                  manifest.forced, manifest.scales, manifest.scales_missing, manifest.rpm_of)

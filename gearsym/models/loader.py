@@ -17,7 +17,7 @@ from typing import Any
 
 from gearsym.errors import ModelFileError, OptionError
 from gearsym.models.elements import MAX_HARMONIC_ORDER, read_drive, read_inertia, read_loads, read_mesh, read_shaft
-from gearsym.models.kinematics import analyse, frequency_ratios
+from gearsym.models.kinematics import analyse, frequency_ratios, mesh_frequency
 from gearsym.models.names import shown
 from gearsym.models.options import Options
 from gearsym.models.planetary import phase_meshes, read_planetary
@@ -122,12 +122,13 @@ def train_from_table(data: dict[str, Any], *, source: str = "", options: dict[st
     blocks, block_names, unbuilt = _planetaries(top, inertias, meshes, shafts, problems)
     drive = read_drive(top.sub("drive", {"inertia", "torque", "power", "fluctuation"}), problems)
     loads = read_loads(top, drive, problems)
-    operating = top.sub("operating", {"mesh_frequency"})
-    mesh_frequency = None
+    operating = top.sub("operating", {"mesh_frequency", "rpm_of"})
+    mesh_frequency = rpm_of = None
     if operating is None:
         problems.add("operating", "is required (a table with mesh_frequency)")
     else:
         mesh_frequency = operating.quantity("mesh_frequency", "omega_m", sign="positive")
+        rpm_of = operating.text("rpm_of", required=False)
     names = _renames(top, problems)
 
     inertias = [i for i in inertias if i is not None]
@@ -142,7 +143,10 @@ def train_from_table(data: dict[str, Any], *, source: str = "", options: dict[st
     names_written = [n for n, _ in inertia_tables] + block_names
     connected = _check_topology(names_written, raw, drive.inertia if drive else None, load_names,
                                 blocks, problems, unbuilt)
-    kin = None
+    kin, rpm_ratio = None, None
+    if rpm_of is not None and rpm_of not in names_written:
+        problems.add("operating.rpm_of", f"{shown(rpm_of)} is not an inertia of this train (the member whose shaft "
+                                         f"speed the rpm are of; inertias: {', '.join(names_written)})")
     if connected and not problems:
         kin = analyse(names_written, shafts, meshes, drive.inertia, problems, tuple(blocks))
     if kin is not None:
@@ -153,6 +157,7 @@ def train_from_table(data: dict[str, Any], *, source: str = "", options: dict[st
         _check_orientation(meshes, rank, kin.on_loop, problems)
         _check_turning(load_names, kin.speeds, problems)
         meshes = frequency_ratios(meshes, kin.speeds, tuple(blocks), problems, kin.exact)
+        rpm_ratio = _rpm_ratio(rpm_of, names_written, meshes, kin.speeds, tuple(blocks), problems)
         meshes = meshes[:1] + [length_symbols(m, meshes[0].family) for m in meshes[1:]]
         if opts is not None and drive is not None:
             _check_option_fit(opts, drive, meshes, top, problems)
@@ -178,6 +183,8 @@ def train_from_table(data: dict[str, Any], *, source: str = "", options: dict[st
         source=source,
         loops=kin.loops,
         planetaries=tuple(blocks),
+        rpm_of=rpm_of or "",
+        rpm_ratio=rpm_ratio,
     )
     return _with_hash(train, data, opts)
 
@@ -185,6 +192,24 @@ def train_from_table(data: dict[str, Any], *, source: str = "", options: dict[st
 def load_train_file(path: str | Path, *, options: dict[str, Any] | None = None) -> Train:
     """Read and validate one model file."""
     return train_from_table(read_model_file(path), source=str(path), options=options)
+
+
+def _rpm_ratio(member: str | None, names: list[str], meshes, speeds, planetaries, problems: Problems) -> float | None:
+    """``operating.rpm_of``: the member's shaft speed per unit of the first mesh's frequency (rad/s per rad/s),
+    from the rigid rotation and the first mesh's teeth; ``None`` when not asked (or on a problem, added)."""
+    if member is None or member not in names:
+        return None
+    per_drive = mesh_frequency(meshes[0], speeds, planetaries)
+    if per_drive is None:
+        problems.add("operating.rpm_of", f"the speed of {shown(member)} follows from the mesh frequency through "
+                                         f"the teeth of the first mesh {shown(meshes[0].name)}: give its teeth_a "
+                                         "or teeth_b")
+        return None
+    if not speeds.get(member):
+        problems.add("operating.rpm_of", f"{shown(member)} does not turn in the rigid rotation; name a member "
+                                         "that turns")
+        return None
+    return abs(speeds[member]) / per_drive
 
 
 # ---------------------------------------------------------------- elements

@@ -291,6 +291,10 @@ class Train:
     content_hash: str = field(default="", compare=False)
     loops: tuple[Loop, ...] = ()
     planetaries: tuple[Planetary, ...] = ()
+    rpm_of: str = ""
+    """``operating.rpm_of``: the member whose shaft speed a frequency in rpm is of (empty: not named)."""
+    rpm_ratio: float | None = None
+    """That member's speed per unit of the first mesh's frequency (rad/s per rad/s), from the teeth."""
 
     def inertia(self, name: str) -> Inertia:
         return next(i for i in self.inertias if i.name == name)

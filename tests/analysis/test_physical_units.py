@@ -94,3 +94,58 @@ def test_the_dynamic_factor_of_the_linear_mesh_is_its_closed_form(omega):
     closed = 1 + p["ea"] * w**2 * abs(1 + 2j * z * w) / abs(0.5 - w**2 + 1j * z * w) / p["T"]
     assert mesh.dynamic_factor == pytest.approx(closed, rel=1e-9)
     assert (mesh.dynamic_factor - 1) / (2 * p["ea"] * w**2 / p["T"]) == pytest.approx(1.0, abs=3 * w)
+
+
+# --- rpm of the member the model file names (operating.rpm_of) -------------------------------------------------
+
+def test_rpm_is_the_shaft_speed_of_the_member_the_file_names():
+    import pickle
+
+    from gearsym.analysis.gear_quantities import frequency_rpm
+    from tests.scenarios import gear
+
+    f = tomllib.loads((BUILTIN / "idler_train.toml").read_text(encoding="utf-8"))
+    assert f["operating"]["rpm_of"] == "pinion" and f["meshes"]["m1"]["a"] == "pinion"
+    # the pinion's speed is the mesh frequency over its teeth: 1.4137e4 / 45 rad/s, the file's "3000 rpm"
+    expected = f["operating"]["mesh_frequency"] / f["meshes"]["m1"]["teeth_a"] * 60 / (2 * math.pi)
+    system = gear("idler_train")
+    scales = system.physical_scales()
+    assert system.rpm_of == "pinion"
+    assert frequency_rpm(system.params["omega"], scales) == pytest.approx(expected, rel=1e-12)
+    faster = system.with_params(omega=1.25 * system.params["omega"])
+    assert frequency_rpm(faster.params["omega"], faster.physical_scales()) == pytest.approx(1.25 * expected,
+                                                                                            rel=1e-12)
+    assert pickle.loads(pickle.dumps(system)).rpm_of == "pinion"
+    assert frequency_rpm(1.0, _scales("kahraman_sdof")) is None   # a file that names no member has no rpm
+
+
+def _with_operating(name: str, **extra) -> str:
+    text = (BUILTIN / f"{name}.toml").read_text(encoding="utf-8")
+    head, _, _ = text.partition("[operating]")
+    f = tomllib.loads(text)
+    keys = f["operating"] | extra
+    def shown(v):   # TOML: an inline table, or a JSON string or number (the same spelling)
+        return "{ " + ", ".join(f"{k} = {shown(x)}" for k, x in v.items()) + " }" if isinstance(v, dict) else \
+            json.dumps(v)
+    return head + "[operating]\n" + "".join(f"{k} = {shown(v)}\n" for k, v in keys.items())
+
+
+@pytest.mark.parametrize("name, extra, message", [
+    ("idler_train", {"rpm_of": "shaft9"}, "operating.rpm_of: 'shaft9' is not an inertia of this train"),
+    ("idler_train", {"rpm_of": 3}, "operating.rpm_of: must be a string"),
+    ("kahraman_sdof", {"rpm_of": "g1"}, "operating.rpm_of: the speed of 'g1' follows from the mesh frequency "
+                                        "through the teeth of the first mesh 'm': give its teeth_a or teeth_b"),
+])
+def test_a_bad_rpm_member_is_one_line_and_exit_2(tmp_path, capsys, name, extra, message):
+    from gearsym.cli.main import main
+    from gearsym.errors import ModelFileError
+    from gearsym.models.loader import train_from_table
+
+    text = _with_operating(name, **extra)
+    with pytest.raises(ModelFileError, match=message):
+        train_from_table(tomllib.loads(text))
+    path = tmp_path / "model.toml"
+    path.write_text(text, encoding="utf-8")
+    assert main(["periodic", str(path), "--units", "physical"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0]
