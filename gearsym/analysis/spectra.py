@@ -152,6 +152,8 @@ class TimeSeries:
         model's units (:func:`gearsym.analysis.gear_quantities.mesh_history`); ``None`` without meshes.
     force_spectrum : Spectrum or None
         The amplitude spectrum of each mesh force (rows as ``forces``), as :attr:`spectrum` is of the states.
+    time_unit : str
+        The unit of ``t`` and ``period``: empty for the model's own time, ``"s"`` for :meth:`in_seconds`.
     """
 
     t: np.ndarray
@@ -166,6 +168,24 @@ class TimeSeries:
     forces: np.ndarray | None = field(default=None, repr=False)
     dtes: np.ndarray | None = field(default=None, repr=False)
     force_spectrum: Spectrum | None = field(default=None, repr=False)
+    time_unit: str = ""
+
+    def in_seconds(self, scales: dict[str, float]) -> "TimeSeries":
+        """The record with its time in s and its spectra's frequency in Hz, the mesh forces in N and the DTE in
+        um (``scales``: :meth:`~gearsym.compile.system.System.physical_scales`); the states as they are."""
+        from dataclasses import replace
+
+        if self.time_unit:
+            raise ParameterError("this time series is already in seconds")
+        hz = 1.0 / ((self.period or 1.0) * scales["time"])   # one unit of the spectra's frequency, in Hz
+
+        def spectrum(s: Spectrum | None, factor: float) -> Spectrum | None:
+            return None if s is None else Spectrum(s.frequency * hz, s.amplitude * factor, "Hz")
+        return replace(self, t=self.t * scales["time"], period=None if self.period is None else
+                       self.period * scales["time"], spectrum=spectrum(self.spectrum, 1.0),
+                       forces=None if self.forces is None else self.forces * scales["force"],
+                       dtes=None if self.dtes is None else self.dtes * scales["length"] * 1e6,
+                       force_spectrum=spectrum(self.force_spectrum, scales["force"]), time_unit="s")
 
     def _names(self) -> list[str]:
         return list(self.state_names) if len(self.state_names) == len(self.y) else [f"y{k}" for k in range(len(self.y))]

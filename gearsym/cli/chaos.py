@@ -382,73 +382,58 @@ def run_timeseries(args) -> int:
     scales = system.physical_scales() if args.units == "physical" else None   # refused before the work
     settings = _settings(args)
     series = timeseries(system, args.y0, settings=settings, ts=ts)
+    shown = series if scales is None else series.in_seconds(scales)   # s, Hz, N and um; the states as they are
     with DeferredSignals() as deferred:
-        spec = series.spectrum
+        spec = shown.spectrum
         name = system.state_names[coordinate]
-        units = _series_units(system, series, scales)
-        freq = spec.frequency * units["frequency_factor"]
+        force_unit, dte_unit = ("N", "um") if scales is not None else ("model", "model")
         peaks = sorted(range(1, len(spec.frequency)), key=lambda k: -spec.amplitude[coordinate, k])[:5]
         say(f"{model.name}: {len(series.t)} samples over {args.duration:g} "
               f"{'reference periods' if series.period else 'time units'}, {len(series.events)} switching crossings, "
               f"{len(series.poincare)} Poincaré points")
-        say(f"largest spectral lines of {name} ({units['frequency']}): "
-              + ", ".join(f"{freq[k]:.4g} ({spec.amplitude[coordinate, k]:.4g})" for k in sorted(peaks)))
-        forces = dtes = amps = None
-        if series.mesh_names:
-            forces, dtes = series.forces * units["force_factor"], series.dtes * units["dte_factor"]
-            amps = series.force_spectrum.amplitude * units["force_factor"]
-            for j, mesh in enumerate(series.mesh_names):
-                top = sorted(sorted(range(1, len(freq)), key=lambda k: -amps[j, k])[:5])
-                say(f"largest spectral lines of the force of mesh {mesh} ({units['frequency']}; {units['force']}): "
-                    + ", ".join(f"{freq[k]:.4g} ({amps[j, k]:.4g})" for k in top))
-        mesh_columns = [f"{what}_{m}" for what in ("force", "dte") for m in series.mesh_names]
+        say(f"largest spectral lines of {name} ({spec.unit}): "
+              + ", ".join(f"{spec.frequency[k]:.4g} ({spec.amplitude[coordinate, k]:.4g})" for k in sorted(peaks)))
+        forces = shown.force_spectrum
+        for j, mesh in enumerate(shown.mesh_names):
+            top = sorted(sorted(range(1, len(forces.frequency)), key=lambda k: -forces.amplitude[j, k])[:5])
+            say(f"largest spectral lines of the force of mesh {mesh} ({forces.unit}; {force_unit}): "
+                + ", ".join(f"{forces.frequency[k]:.4g} ({forces.amplitude[j, k]:.4g})" for k in top))
+        force_columns = [f"force_{m}" for m in shown.mesh_names]
+        dte_columns = [f"dte_{m}" for m in shown.mesh_names]
         meta = model_meta(model, args.argv, args.option) | {
             "kind": "time series", "params": system.params, "settings": settings.as_dict(),
             "transient": args.transient, "duration": args.duration, "samples_per_period": args.samples_per_period,
-            "period": series.period, "units": args.units, "column_units": {
-                "t": units["time"], **{s: "model" for s in system.state_names},
-                **{f"force_{m}": units["force"] for m in series.mesh_names},
-                **{f"dte_{m}": units["dte"] for m in series.mesh_names}}}
+            "period": shown.period, "units": args.units, "column_units": {
+                "t": shown.time_unit or "model", **{s: "model" for s in system.state_names},
+                **{c: force_unit for c in force_columns}, **{c: dte_unit for c in dte_columns}}}
         if scales is not None:
             meta["physical"] = {"scales": scales}
         writers = []
         if args.out is not None:
-            times = series.t * units["time_factor"]
-            history = ([float(times[k]), *[float(x) for x in series.y[:, k]],
-                        *([] if forces is None else [*map(float, forces[:, k]), *map(float, dtes[:, k])])]
-                       for k in range(len(times)))
-            writers.append(lambda: write_result(args.out, ["t", *system.state_names, *mesh_columns], history, meta))
+            history = ([float(shown.t[k]), *[float(x) for x in shown.y[:, k]],
+                        *([] if shown.forces is None else [*map(float, shown.forces[:, k]),
+                                                           *map(float, shown.dtes[:, k])])]
+                       for k in range(len(shown.t)))
+            writers.append(lambda: write_result(args.out, ["t", *system.state_names, *force_columns, *dte_columns],
+                                                history, meta))
         if args.spectrum_out is not None:
-            lines = ([float(freq[k]), *[float(a) for a in spec.amplitude[:, k]],
-                      *([] if amps is None else map(float, amps[:, k]))] for k in range(len(freq)))
-            force_columns = [f"force_{m}" for m in series.mesh_names]
+            lines = ([float(spec.frequency[k]), *[float(a) for a in spec.amplitude[:, k]],
+                      *([] if forces is None else map(float, forces.amplitude[:, k]))] for k in range(len(spec.frequency)))
             writers.append(lambda: write_result(
                 args.spectrum_out, ["frequency", *system.state_names, *force_columns], lines,
-                meta | {"kind": "amplitude spectrum", "frequency_unit": units["frequency"], "mean_removed": True,
+                meta | {"kind": "amplitude spectrum", "frequency_unit": spec.unit, "mean_removed": True,
                         "window": "rectangular", "column_units": {
-                            "frequency": units["frequency"], **{s: "model" for s in system.state_names},
-                            **{c: units["force"] for c in force_columns}}}))
+                            "frequency": spec.unit, **{s: "model" for s in system.state_names},
+                            **{c: force_unit for c in force_columns}}}))
         if args.plot is not None:
             from gearsym.plot.timeseries import plot_timeseries
 
             title = f"{model.title}: {_params_text(system)}" if _params_text(system) else model.title
-            writers.append(lambda: [plot_timeseries(series, args.plot, coordinate=coordinate, title=title,
-                                                    window=args.window, max_frequency=args.max_frequency)])
+            top_frequency = args.max_frequency * (spec.frequency[1] / series.spectrum.frequency[1])   # in Hz, too
+            writers.append(lambda: [plot_timeseries(shown, args.plot, coordinate=coordinate, title=title,
+                                                    window=args.window, max_frequency=top_frequency)])
         written = write_each(writers)
     return _finish(None, written, "", deferred)
-
-
-def _series_units(system, series, scales) -> dict:
-    """The units of a time series' outputs and the factors from the model's: time, frequency, force and DTE (in
-    s, Hz, N and um with ``scales``, :meth:`~gearsym.compile.system.System.physical_scales`)."""
-    spec = series.spectrum.unit
-    if scales is None:
-        return {"time": "model", "frequency": spec, "force": "model", "dte": "model", "time_factor": 1.0,
-                "frequency_factor": 1.0, "force_factor": 1.0, "dte_factor": 1.0}
-    per = series.period if series.period else 1.0   # the spectrum's unit: cycles per reference period, or per unit
-    return {"time": "s", "frequency": "Hz", "force": "N", "dte": "um", "time_factor": scales["time"],
-            "frequency_factor": 1.0 / (per * scales["time"]), "force_factor": scales["force"],
-            "dte_factor": scales["length"] * 1e6}
 
 
 COMMANDS = (add_bifurcation, add_poincare, add_lyapunov, add_timeseries)

@@ -78,6 +78,17 @@ def symbol(name: str) -> str:
     return f"${head}_{{{sub}}}$" if sub else f"${head}$"
 
 
+def axis_label(name: str, unit: str = "") -> str:
+    r"""The axis label of a quantity: its :func:`symbol` and, when given, its unit in parentheses.
+
+    Examples
+    --------
+    >>> axis_label("t", "s"), axis_label("omega")
+    ('$t$ (s)', '$\omega$')
+    """
+    return f"{symbol(name)} ({unit})" if unit else symbol(name)
+
+
 def motion_colour(label: str, k: int) -> str:
     """The colour of motion ``label``, the ``k``-th periodic one drawn (distinct for every label)."""
     return MOTION_COLOURS.get(label) or PERIODIC[k % len(PERIODIC)]

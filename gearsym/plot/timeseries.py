@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from gearsym.plot.figures import paper_style, phase_axes, plt, save, text
-from gearsym.plot.style import symbol
+from gearsym.plot.style import axis_label, symbol
 
 if TYPE_CHECKING:  # pragma: no cover
     from gearsym.analysis.spectra import TimeSeries
@@ -30,7 +30,7 @@ def plot_timeseries(series: TimeSeries, path: str | Path, *, coordinate: int = 0
         (a, b), (c, d) = axes
         keep = series.t >= series.t[-1] - window * unit
         a.plot(series.t[keep], series.y[i, keep], color="black", lw=0.7)
-        a.set_xlabel("time")
+        a.set_xlabel(axis_label("t", series.time_unit))
         a.set_ylabel(name)
         a.set_title("(a) time history")
         b.plot(series.y[i], series.y[j], color="black", lw=0.4)
@@ -45,7 +45,8 @@ def plot_timeseries(series: TimeSeries, path: str | Path, *, coordinate: int = 0
         spec = series.spectrum
         show = spec.frequency <= max_frequency
         d.plot(spec.frequency[show], spec.amplitude[i, show], color="black", lw=0.7)
-        d.set_xlabel("frequency / forcing frequency" if series.period else "frequency (cycles per unit time)")
+        d.set_xlabel(axis_label("f", spec.unit) if spec.unit == "Hz" else
+                     "frequency / forcing frequency" if series.period else "frequency (cycles per unit time)")
         d.set_ylabel(f"amplitude of {name}")
         d.set_title("(d) FFT spectrum")
         d.set_xlim(0, max_frequency if np.any(show) else None)

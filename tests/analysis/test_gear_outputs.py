@@ -306,3 +306,22 @@ def test_periodic_json_round_trips_every_field_of_the_orbit_and_its_mesh_quantit
             else:
                 assert got == want, f.name
         assert mesh["contact_loss"] == pytest.approx(ref.contact_loss, rel=1e-9)
+
+
+def test_the_time_series_figure_in_physical_units_labels_seconds_and_hertz(series, tmp_path, monkeypatch):
+    from matplotlib.figure import Figure
+
+    from gearsym.plot.timeseries import plot_timeseries
+
+    figures = []
+    real = Figure.savefig
+    monkeypatch.setattr(Figure, "savefig", lambda self, *a, **k: (figures.append(self), real(self, *a, **k))[1])
+    sc = _kahraman_scales()
+    plot_timeseries(series.in_seconds(sc), tmp_path / "ts.png", window=2, max_frequency=1e5)
+    (fig,) = figures
+    history, _, _, spectrum = fig.axes
+    assert history.get_xlabel() == "$t$ (s)" and spectrum.get_xlabel() == "$f$ (Hz)"
+    t = history.get_lines()[0].get_xdata()
+    np.testing.assert_allclose(t, series.t[series.t >= series.t[-1] - 2 * series.period] * sc["time"], rtol=1e-12)
+    f = spectrum.get_lines()[0].get_xdata()
+    np.testing.assert_allclose(f[4], 1 / (series.period * sc["time"]), rtol=1e-12)   # the mesh frequency in Hz
