@@ -203,6 +203,12 @@ def run_periodic(args) -> int:
         meshes = [summary_in_units(m, scales) for m in run.meshes]
         data["meshes"] = meshes
         data["mesh_span"] = [run.t0, run.t1]   # what the quantities are over: one period, in model time
+        time, force = (1.0, 1.0) if scales is None else (scales["time"], scales["force"])
+        data["mesh_history"] = {"t": [float(t) * time for t in run.times],   # the force on the orbit's grid
+                                "forces": {m: [float(f) * force for f in run.forces[:, j]]
+                                           for j, m in enumerate(system.mesh_names)},
+                                "units": {"t": "model" if scales is None else "s",
+                                          "forces": "model" if scales is None else "N"}}
     if scales is not None:
         data["physical"] = {"scales": scales, "period_s": orbit.period * scales["time"]}
         if "omega" in system.params:

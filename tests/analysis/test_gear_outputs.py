@@ -295,6 +295,10 @@ def test_periodic_json_round_trips_every_field_of_the_orbit_and_its_mesh_quantit
     assert (again.period, again.multiple, again.stable, again.label) == (orbit.period, 1, orbit.stable, orbit.label)
     expected = orbit_quantities(system, orbit)
     assert data["mesh_span"] == [expected.t0, expected.t1]
+    history = data["mesh_history"]
+    np.testing.assert_allclose(history["t"], expected.times, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(history["forces"]["m"], expected.forces[:, 0], rtol=1e-9, atol=1e-12)
+    assert set(f.name for f in fields(type(expected))) == {"t0", "t1", "meshes", "times", "forces"}
     for mesh, ref in zip(data["meshes"], expected.meshes):
         summary = MeshSummary(**{f.name: mesh[f.name] for f in fields(MeshSummary)})
         for f in fields(MeshSummary):
