@@ -127,7 +127,9 @@ class _Rows:
     values), not one already read, with a motion label the map can give and a
     value that fits it: for ``period``, the label's period (a whole number
     from 1 to ``max_period``) or ``nan`` for a label without one; for
-    ``lambda1``, a finite number or ``nan``.
+    ``regime`` 0, 1, 2 or ``nan``; for ``contact_loss`` a fraction in [0, 1]
+    or ``nan``; for ``lambda1`` and ``dynamic_factor``, a finite number or
+    ``nan``.
     """
 
     def __init__(self, x, y, quantity: str, max_period: int):
@@ -162,9 +164,7 @@ class _Rows:
             fits = math.isnan(value) or value in (0.0, 1.0, 2.0)
         elif self.quantity == "contact_loss":
             fits = math.isnan(value) or 0.0 <= value <= 1.0
-        elif self.quantity == "dynamic_factor":
-            fits = math.isnan(value) or (math.isfinite(value) and value > 0)
-        else:
+        else:   # lambda1, dynamic_factor (a max force below zero, all on the back side, gives K_v < 0)
             fits = math.isfinite(value) or math.isnan(value)
         if not fits:
             return f"has {self.quantity} {values[5][:40]}, which is not a value for '{label}'"

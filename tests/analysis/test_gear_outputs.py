@@ -329,3 +329,19 @@ def test_the_time_series_figure_in_physical_units_labels_seconds_and_hertz(serie
     np.testing.assert_allclose(t, series.t[series.t >= series.t[-1] - 2 * series.period] * sc["time"], rtol=1e-12)
     f = spectrum.get_lines()[0].get_xdata()
     np.testing.assert_allclose(f[4], 1 / (series.period * sc["time"]), rtol=1e-12)   # the mesh frequency in Hz
+
+
+@pytest.mark.parametrize("quantity, good, bad", [("regime", ["0.0", "2.0", "nan"], ["1.5", "3.0", "-1.0"]),
+                                                 ("contact_loss", ["0.0", "0.25", "1.0", "nan"], ["1.5", "-0.1"]),
+                                                 ("dynamic_factor", ["2.5", "nan"], ["inf"])])
+def test_a_resumed_map_reads_back_only_values_a_mesh_quantity_can_have(quantity, good, bad):
+    from gearsym.cli.scale import _Rows
+
+    def row(value):
+        return {"index": "0", "ix": "0", "iy": "0", "omega": "0.5", "zeta": "0.05", quantity: value,
+                "label": "period-1"}
+    for value in good:
+        assert _Rows(Axis("omega", 0.5, 0.5, 1), Axis("zeta", 0.05, 0.05, 1), quantity, 4)(row(value)) is None
+    for value in bad:
+        assert "which is not a value for" in _Rows(Axis("omega", 0.5, 0.5, 1), Axis("zeta", 0.05, 0.05, 1),
+                                                   quantity, 4)(row(value))
