@@ -28,6 +28,7 @@ The engine never imports sympy; neither does this module.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -251,6 +252,19 @@ def motion_quantities(system: System, samples: np.ndarray, period: int, T: float
         return run_quantities(system, start, 0.0, span, settings=settings).meshes, over
     except IntegrationError as err:
         return (), f"not measured: {err.problems[0]}"
+
+
+def mesh_value(quantities, quantity: str) -> float:
+    """A map's value of a mesh quantity (:mod:`gearsym.analysis.plane`) from a point's :class:`MeshSummary` of
+    each mesh: the largest ``K_v`` or contact loss, or the index of the most severe regime; ``nan`` with none
+    (a ``K_v`` that is ``nan`` for a mesh, its static force not positive, counts as none)."""
+    if quantity == "regime":
+        values = [float(REGIMES.index(q.regime)) for q in quantities]
+    elif quantity == "dynamic_factor":
+        values = [q.dynamic_factor for q in quantities if math.isfinite(q.dynamic_factor)]
+    else:
+        values = [q.contact_loss for q in quantities]
+    return max(values) if values else math.nan
 
 
 def mesh_history(system: System, t, y) -> tuple[np.ndarray, np.ndarray]:

@@ -44,7 +44,7 @@ from numbers import Integral, Real
 import numpy as np
 
 from gearsym.analysis.classify import ClassifySettings
-from gearsym.analysis.gear_quantities import REGIMES
+from gearsym.analysis.gear_quantities import mesh_value
 from gearsym.analysis.shooting import forcing_period_of
 from gearsym.analysis.lanes import periods_in_lanes, uses_lanes
 from gearsym.analysis.sweep import SweepSettings, failed_point, periods_per_call, point_of_samples, sweep_point
@@ -298,18 +298,6 @@ def _value_of(point, plane: PlaneSettings) -> tuple[float, str]:
         return mesh_value(point.quantities, plane.quantity), point.label
     return point.lambda1, point.label
 
-
-def mesh_value(quantities, quantity: str) -> float:
-    """The map's value of a mesh quantity from a point's :class:`~gearsym.analysis.gear_quantities.MeshSummary`
-    of each mesh: the largest ``K_v`` or contact loss, or the index of the most severe regime; ``nan`` with none
-    (a ``K_v`` that is ``nan`` for a mesh, its static force not positive, counts as none)."""
-    if quantity == "regime":
-        values = [float(REGIMES.index(q.regime)) for q in quantities]
-    elif quantity == "dynamic_factor":
-        values = [q.dynamic_factor for q in quantities if math.isfinite(q.dynamic_factor)]
-    else:
-        values = [q.contact_loss for q in quantities]
-    return max(values) if values else math.nan
 
 
 def _points(shared: tuple, block: tuple) -> list[PlanePoint]:

@@ -29,7 +29,6 @@ from gearsym.analysis.shooting import PeriodicOrbit, shoot
 from gearsym.analysis.spectra import TimeSeriesSettings, timeseries
 from gearsym.analysis.sweep import SweepSettings, bifurcation_diagram
 from gearsym.cli.main import main
-from gearsym.engine.settings import Settings
 from gearsym.errors import NoMeshError
 from tests.scenarios import gear, ode
 
