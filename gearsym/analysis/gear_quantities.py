@@ -166,9 +166,8 @@ def run_quantities(system: System, y0, t0: float, t1: float, *, steps: int | Non
                                "contact states cannot be followed")
     names = system.switching_names
     times = np.linspace(t0, t1, steps + 1)
-    grid = [system.mesh_state(t, y) for t, y in zip(times, run.samples)]
-    forces = np.array([g[0] for g in grid])
-    dtes = np.array([g[1] for g in grid])
+    forces, dtes, _ = system.mesh_series(times, np.asarray(run.samples).T)   # shape (grid points, n_mesh) below
+    forces, dtes = forces.T, dtes.T
     try:
         static = system.static_forces()
     except ParameterError:
@@ -278,12 +277,7 @@ def mesh_history(system: System, t, y) -> tuple[np.ndarray, np.ndarray]:
         The model has no meshes.
     """
     system.require_meshes("mesh force history")
-    t = np.asarray(t, dtype=float)
-    y = np.asarray(y, dtype=float)
-    forces = np.empty((len(system.mesh_names), len(t)))
-    dtes = np.empty_like(forces)
-    for k in range(len(t)):
-        forces[:, k], dtes[:, k], _ = system.mesh_state(float(t[k]), y[:, k])
+    forces, dtes, _ = system.mesh_series(t, y)
     return forces, dtes
 
 

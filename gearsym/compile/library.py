@@ -245,6 +245,15 @@ class CLibrary:
         side_p = None if side is None else side.ctypes.data_as(INT_P)
         self.table.mesh(t, self._ptr(y), self._ptr(p), None, side_p, self._ptr(out))
 
+    def mesh_rows(self, times: np.ndarray, rows: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
+        """:meth:`mesh` at each ``(times[k], rows[k])`` into ``out[k]``, each sample on its own sides: ``rows`` of
+        shape ``(m, n)`` and ``out`` of shape ``(m, 3 n_mesh)``, both C-contiguous float64 (the caller checks)."""
+        fn, pp, n, w = self.table.mesh, self._ptr(p), rows.shape[1], out.shape[1]
+        y0, o0 = rows.ctypes.data, out.ctypes.data
+        for k in range(len(times)):   # a pointer into each row: no array view per sample
+            fn(float(times[k]), ctypes.cast(y0 + 8 * n * k, DOUBLE_P), pp, None, None,
+               ctypes.cast(o0 + 8 * w * k, DOUBLE_P))
+
     def static_load(self, p: np.ndarray, out: np.ndarray) -> None:
         self.table.static_load(self._ptr(p), self._ptr(out))
 
@@ -368,6 +377,10 @@ class PyLibrary:
 
     def mesh(self, t: float, y: np.ndarray, p: np.ndarray, side, out: np.ndarray) -> None:
         self.module.mesh(float(t), y, p, None if side is None else [int(s) for s in side], out)
+
+    def mesh_rows(self, times: np.ndarray, rows: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
+        for k in range(len(times)):
+            self.module.mesh(float(times[k]), rows[k], p, None, out[k])
 
     def static_load(self, p: np.ndarray, out: np.ndarray) -> None:
         self.module.static_load(p, out)

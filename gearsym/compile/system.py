@@ -223,6 +223,34 @@ class System:
         self.library.mesh(t, y, self.p, self._sides(sides), out)
         return out[0::3].copy(), out[1::3].copy(), out[2::3].astype(int)
 
+    def mesh_series(self, t, y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`mesh_state` at each sample of a run: ``t`` of shape ``(m,)``, ``y`` of shape ``(n, m)`` (as
+        :func:`~gearsym.engine.simulate.simulate` gives them), each sample on the sides it lies on. Returns
+        ``(force, dte, contact)``, each of shape ``(n_mesh, m)``; the inputs are checked once, not per sample.
+
+        Raises
+        ------
+        NoMeshError
+            The model has no meshes.
+        ParameterError
+            ``t`` or ``y`` of another shape, or not finite real numbers.
+        """
+        self.require_meshes("mesh force")
+        times = np.asarray(t, dtype=float) if np.asarray(t).dtype.kind in "iuf" else None
+        states = np.asarray(y, dtype=float) if np.asarray(y).dtype.kind in "iuf" else None
+        n = len(self.state_names)
+        if (times is None or states is None or times.ndim != 1 or states.shape != (n, len(times))
+                or not (np.all(np.isfinite(times)) and np.all(np.isfinite(states)))):
+            shapes = f"t of shape {np.shape(t)} and y of shape {np.shape(y)}"[:200]
+            raise ParameterError(f"a run is times of shape (m,) and states of shape ({n}, m), finite real numbers "
+                                 f"({', '.join(self.state_names)}), not {shapes}" + (
+                                     "" if times is None or states is None or times.ndim != 1
+                                     or states.shape != (n, len(times)) else " with a value that is not finite"))
+        rows = np.ascontiguousarray(states.T)
+        out = np.empty((len(times), 3 * len(self.mesh_names)))
+        self.library.mesh_rows(np.ascontiguousarray(times), rows, self.p, out)
+        return out[:, 0::3].T.copy(), out[:, 1::3].T.copy(), out[:, 2::3].T.astype(int)
+
     def static_forces(self) -> np.ndarray:
         """The static mesh force of each mesh: the mean system's equilibrium (every mesh in drive contact, at rest,
         mean stiffness, no error, no torque fluctuation), solved for this parameter set.

@@ -344,3 +344,22 @@ def test_a_resumed_map_reads_back_only_values_a_mesh_quantity_can_have(quantity,
     for value in bad:
         assert "which is not a value for" in _Rows(Axis("omega", 0.5, 0.5, 1), Axis("zeta", 0.05, 0.05, 1),
                                                    quantity, 4)(row(value))
+
+
+@pytest.mark.parametrize("backend", ["c", "python"])
+def test_the_mesh_series_of_a_run_is_the_mesh_state_of_each_sample(backend):
+    from gearsym.errors import ParameterError
+
+    system = gear("kahraman_sdof") if backend == "c" else gearsym.load_system("kahraman_sdof", backend="python")
+    rng = np.random.default_rng(7)
+    t, y = rng.uniform(0, 40, 60), rng.uniform(-2.5, 2.5, (2, 60))   # every contact region
+    force, dte, contact = system.mesh_series(t, y)
+    each = [system.mesh_state(a, b) for a, b in zip(t, y.T)]
+    np.testing.assert_array_equal(force, np.array([e[0] for e in each]).T)
+    np.testing.assert_array_equal(dte, np.array([e[1] for e in each]).T)
+    np.testing.assert_array_equal(contact, np.array([e[2] for e in each]).T)
+    assert set(contact.ravel()) == {-1, 0, 1}
+    with pytest.raises(ParameterError, match=r"not t of shape \(60,\) and y of shape \(3, 60\)"):
+        system.mesh_series(t, np.zeros((3, 60)))
+    with pytest.raises(ParameterError, match="not finite"):
+        system.mesh_series(t, np.where(y > 2, np.nan, y))
