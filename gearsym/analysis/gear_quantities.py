@@ -266,21 +266,6 @@ def mesh_value(quantities, quantity: str) -> float:
     return max(values) if values else math.nan
 
 
-def mesh_history(system: System, t, y) -> tuple[np.ndarray, np.ndarray]:
-    """``(forces, dtes)`` of each mesh at each sample of a run (``t`` shape ``(m,)``, ``y`` shape ``(n, m)``, as
-    :func:`gearsym.engine.simulate.simulate` gives them): each of shape ``(n_mesh, m)``, in the model's units, from
-    the generated code (:meth:`~gearsym.compile.system.System.mesh_state`, the sides each sample lies on).
-
-    Raises
-    ------
-    NoMeshError
-        The model has no meshes.
-    """
-    system.require_meshes("mesh force history")
-    forces, dtes, _ = system.mesh_series(t, y)
-    return forces, dtes
-
-
 UNITS = ("model", "physical")
 """The units a result is given in: the model's own (dimensionless for a derived train) or SI-derived."""
 

@@ -16,7 +16,6 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from gearsym.analysis.gear_quantities import mesh_history
 from gearsym.analysis.lyapunov import advance, start_state
 from gearsym.compile.inputs import real_problem
 from gearsym.compile.system import System
@@ -149,7 +148,7 @@ class TimeSeries:
         A gear train's meshes (empty for a model without meshes).
     forces, dtes : ndarray or None
         A gear train's mesh force and dynamic transmission error at each sample, shape ``(n_mesh, m)``, in the
-        model's units (:func:`gearsym.analysis.gear_quantities.mesh_history`); ``None`` without meshes.
+        model's units (:meth:`~gearsym.compile.system.System.mesh_series`); ``None`` without meshes.
     force_spectrum : Spectrum or None
         The amplitude spectrum of each mesh force (rows as ``forces``), as :attr:`spectrum` is of the states.
     time_unit : str
@@ -264,7 +263,7 @@ def timeseries(system: System, y0=None, *, settings: Settings = Settings(),
     strobe = sim.y[:, ::every].T.copy() if T is not None else np.empty((0, system.n_state))
     forces = dtes = force_spec = None
     if system.mesh_names:
-        forces, dtes = mesh_history(system, sim.t, sim.y)
+        forces, dtes, _ = system.mesh_series(sim.t, sim.y)
         force_spec = amplitude_spectrum(forces[:, :-1], unit / ts.samples_per_period, unit_period=T)
     return TimeSeries(sim.t, sim.y, strobe, spec, sim.events, T, system.state_names, dict(system.params),
                       tuple(system.mesh_names), forces, dtes, force_spec)
