@@ -286,6 +286,17 @@ def frequency_rpm(omega: float, scales: dict[str, float]) -> float | None:
     return None if "rpm" not in scales else float(omega) * scales["rpm"]
 
 
+def physical_frequency(system: System, scales: dict[str, float]) -> dict:
+    """The physical block's frequencies of ``system`` at its ``omega`` (none without one): ``omega_hz``, and
+    ``omega_rpm`` with ``rpm_of`` (:func:`frequency_rpm`), or ``rpm_missing`` saying why not."""
+    if "omega" not in system.params:
+        return {}
+    omega = system.params["omega"]
+    rpm = frequency_rpm(omega, scales)
+    return {"omega_hz": frequency_hz(omega, scales)} | (
+        {"rpm_missing": RPM_MISSING} if rpm is None else {"omega_rpm": rpm, "rpm_of": system.rpm_of})
+
+
 def summary_in_units(mesh: MeshSummary, scales: dict[str, float] | None) -> dict:
     """:meth:`MeshSummary.as_dict` in the model's units (``scales`` ``None``) or physical ones: forces in N, the
     DTE in um, impact velocities in m/s; fractions, counts and the dynamic factor have no unit."""

@@ -407,7 +407,12 @@ def run_timeseries(args) -> int:
                 "t": shown.time_unit or "model", **{s: "model" for s in system.state_names},
                 **{c: force_unit for c in force_columns}, **{c: dte_unit for c in dte_columns}}}
         if scales is not None:
-            meta["physical"] = {"scales": scales}
+            from gearsym.analysis.gear_quantities import physical_frequency
+
+            meta["physical"] = {"scales": scales} | physical_frequency(system, scales)
+            if "omega_rpm" in meta["physical"]:
+                say(f"mesh frequency {meta['physical']['omega_hz']:.6g} Hz: {meta['physical']['omega_rpm']:.6g} rpm "
+                    f"of {system.rpm_of}")
         writers = []
         if args.out is not None:
             history = ([float(shown.t[k]), *[float(x) for x in shown.y[:, k]],

@@ -188,8 +188,7 @@ def run_periodic(args) -> int:
     from gearsym.io.tables import dumps
     from gearsym.build import open_model
 
-    from gearsym.analysis.gear_quantities import (RPM_MISSING, frequency_hz, frequency_rpm, orbit_quantities,
-                                                  summary_in_units)
+    from gearsym.analysis.gear_quantities import orbit_quantities, physical_frequency, summary_in_units
 
     system, model = open_model(args.model, options=args.option, backend="c", forced=True)
     system = v.configure(system, args.set)
@@ -210,12 +209,8 @@ def run_periodic(args) -> int:
                                 "units": {"t": "model" if scales is None else "s",
                                           "forces": "model" if scales is None else "N"}}
     if scales is not None:
-        data["physical"] = {"scales": scales, "period_s": orbit.period * scales["time"]}
-        if "omega" in system.params:
-            data["physical"]["omega_hz"] = frequency_hz(system.params["omega"], scales)
-            rpm = frequency_rpm(system.params["omega"], scales)
-            data["physical"] |= ({"rpm_missing": RPM_MISSING} if rpm is None else
-                                 {"omega_rpm": rpm, "rpm_of": system.rpm_of})
+        data["physical"] = {"scales": scales, "period_s": orbit.period * scales["time"]} | physical_frequency(
+            system, scales)
     if args.json:
         say(dumps(data))
     else:
