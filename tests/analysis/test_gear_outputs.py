@@ -122,10 +122,10 @@ QUICK = SweepSettings(transient=100, record=8, lyapunov_periods=0, settle=0)
 
 @pytest.fixture(scope="module")
 def sweep():
-    """Two periodic points of kahraman_sdof (single-sided at 0.5 and 0.9) with scipy's values of their orbits, and
-    one point with no period yet (transient 0, from rest)."""
+    """Three periodic points of kahraman_sdof (single-sided at 0.5 and 0.9, no impact at 0.7) with scipy's values
+    of their orbits, and one point with no period yet (transient 0, from rest)."""
     system = gear("kahraman_sdof")
-    periodic = bifurcation_diagram(system, start=0.5, stop=0.9, step=0.4, ss=QUICK, cs=ClassifySettings(
+    periodic = bifurcation_diagram(system, start=0.5, stop=0.9, step=0.2, ss=QUICK, cs=ClassifySettings(
         max_period=4))
     early = bifurcation_diagram(system, start=0.5, stop=0.6, step=0.1,
                                 ss=SweepSettings(transient=0, record=6, lyapunov_periods=0, settle=0),
@@ -139,8 +139,8 @@ def sweep():
 
 def test_a_sweep_point_of_a_periodic_motion_has_its_orbit_quantities(sweep):
     _, table, _, refs = sweep
-    assert [p.label for p in table.points] == ["period-1", "period-1"]
-    assert [r["regime"] for r in refs] == ["single-sided", "single-sided"]
+    assert [p.label for p in table.points] == ["period-1"] * 3
+    assert [r["regime"] for r in refs] == ["single-sided", "no-impact", "single-sided"]
     for point, ref in zip(table.points, refs):
         assert point.quantities_over == "orbit (1 T)"
         _check(point.quantities[0], ref)
@@ -176,12 +176,12 @@ def test_a_failed_point_has_empty_cells_and_says_why(sweep):
 
 def test_a_map_of_a_mesh_quantity_is_the_orbit_s(sweep):
     system, _, _, refs = sweep
-    x, y = Axis("omega", 0.5, 0.9, 2), Axis("zeta", 0.05, 0.05, 1)
+    x, y = Axis("omega", 0.5, 0.9, 3), Axis("zeta", 0.05, 0.05, 1)
     for quantity, expected in (("dynamic_factor", [r["K_v"] for r in refs]),
                                ("regime", [float(REGIMES.index(r["regime"])) for r in refs])):
         got = parameter_plane(system, x, y, plane=PlaneSettings(quantity=quantity, transient=100, record=8,
                                                                 max_period=4))
-        assert [p.label for p in got] == ["period-1", "period-1"]
+        assert [p.label for p in got] == ["period-1"] * 3
         np.testing.assert_allclose([p.value for p in got], expected, rtol=1e-5)
 
 
