@@ -28,6 +28,7 @@ The engine never imports sympy; neither does this module.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -165,9 +166,8 @@ def run_quantities(system: System, y0, t0: float, t1: float, *, steps: int | Non
                                "contact states cannot be followed")
     names = system.switching_names
     times = np.linspace(t0, t1, steps + 1)
-    grid = [system.mesh_state(t, y) for t, y in zip(times, run.samples)]
-    forces = np.array([g[0] for g in grid])
-    dtes = np.array([g[1] for g in grid])
+    forces, dtes, _ = system.mesh_series(times, np.asarray(run.samples).T)   # shape (grid points, n_mesh) below
+    forces, dtes = forces.T, dtes.T
     try:
         static = system.static_forces()
     except ParameterError:
@@ -226,6 +226,46 @@ def orbit_quantities(system: System, orbit, *, settings: Settings = Settings()) 
     return run_quantities(system, orbit.state, 0.0, float(orbit.period), settings=settings)
 
 
+def motion_quantities(system: System, samples: np.ndarray, period: int, T: float, *,
+                      settings: Settings = Settings()) -> tuple[tuple[MeshSummary, ...], str]:
+    """The mesh quantities of a long-time motion sampled once per forcing period, and what they are over.
+
+    ``samples`` are the stroboscopic states at forcing phase 0 (a sweep point's record), ``period`` the motion's
+    period in forcing periods (0: none found), ``T`` the forcing period. A periodic motion is measured over one
+    period of its orbit, from the last sample (``"orbit (n T)"``). A motion with no period has no orbit: it is
+    measured over the recorded window, from the first sample to the last (``"window (k T, no period)"``), and the
+    values are those of that stretch only. With no samples, or a run that fails, there is nothing to measure: no
+    summaries, and the reason. A model without meshes gets ``((), "")``.
+    """
+    if not system.mesh_names:
+        return (), ""
+    samples = np.asarray(samples, dtype=float)
+    if period > 0 and len(samples):
+        start, span, over = samples[-1], period * T, f"orbit ({period} T)"
+    elif len(samples) >= 2:
+        start, span = samples[0], (len(samples) - 1) * T
+        over = f"window ({len(samples) - 1} T, no period)"
+    else:
+        return (), "not measured: no recorded motion"
+    try:
+        return run_quantities(system, start, 0.0, span, settings=settings).meshes, over
+    except IntegrationError as err:
+        return (), f"not measured: {err.problems[0]}"
+
+
+def mesh_value(quantities, quantity: str) -> float:
+    """A map's value of a mesh quantity (:mod:`gearsym.analysis.plane`) from a point's :class:`MeshSummary` of
+    each mesh: the largest ``K_v`` or contact loss, or the index of the most severe regime; ``nan`` with none
+    (a ``K_v`` that is ``nan`` for a mesh, its static force not positive, counts as none)."""
+    if quantity == "regime":
+        values = [float(REGIMES.index(q.regime)) for q in quantities]
+    elif quantity == "dynamic_factor":
+        values = [q.dynamic_factor for q in quantities if math.isfinite(q.dynamic_factor)]
+    else:
+        values = [q.contact_loss for q in quantities]
+    return max(values) if values else math.nan
+
+
 UNITS = ("model", "physical")
 """The units a result is given in: the model's own (dimensionless for a derived train) or SI-derived."""
 
@@ -233,6 +273,28 @@ UNITS = ("model", "physical")
 def frequency_hz(omega: float, scales: dict[str, float]) -> float:
     """A model angular frequency (``omega``, per unit of model time) in Hz."""
     return float(omega) / scales["time"] / (2.0 * np.pi)
+
+
+RPM_MISSING = ("the model file names no operating.rpm_of (the member whose shaft speed a frequency in rpm is "
+               "of), so the frequency is given in Hz only")
+"""Why a physical result has no frequency in rpm."""
+
+
+def frequency_rpm(omega: float, scales: dict[str, float]) -> float | None:
+    """A model angular frequency (``omega``, the first mesh's) as the shaft speed in rpm of the member that the
+    model file's ``operating.rpm_of`` names (``scales["rpm"]``); ``None`` when it names none."""
+    return None if "rpm" not in scales else float(omega) * scales["rpm"]
+
+
+def physical_frequency(system: System, scales: dict[str, float]) -> dict:
+    """The physical block's frequencies of ``system`` at its ``omega`` (none without one): ``omega_hz``, and
+    ``omega_rpm`` with ``rpm_of`` (:func:`frequency_rpm`), or ``rpm_missing`` saying why not."""
+    if "omega" not in system.params:
+        return {}
+    omega = system.params["omega"]
+    rpm = frequency_rpm(omega, scales)
+    return {"omega_hz": frequency_hz(omega, scales)} | (
+        {"rpm_missing": RPM_MISSING} if rpm is None else {"omega_rpm": rpm, "rpm_of": system.rpm_of})
 
 
 def summary_in_units(mesh: MeshSummary, scales: dict[str, float] | None) -> dict:

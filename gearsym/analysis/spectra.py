@@ -144,6 +144,15 @@ class TimeSeries:
     events : Events
         Every switching crossing within the record.
     period : float or None
+    mesh_names : tuple of str
+        A gear train's meshes (empty for a model without meshes).
+    forces, dtes : ndarray or None
+        A gear train's mesh force and dynamic transmission error at each sample, shape ``(n_mesh, m)``, in the
+        model's units (:meth:`~gearsym.compile.system.System.mesh_series`); ``None`` without meshes.
+    force_spectrum : Spectrum or None
+        The amplitude spectrum of each mesh force (rows as ``forces``), as :attr:`spectrum` is of the states.
+    time_unit : str
+        The unit of ``t`` and ``period``: empty for the model's own time, ``"s"`` for :meth:`in_seconds`.
     """
 
     t: np.ndarray
@@ -154,6 +163,28 @@ class TimeSeries:
     period: float | None
     state_names: tuple[str, ...] = ()
     params: dict = field(default_factory=dict)
+    mesh_names: tuple[str, ...] = ()
+    forces: np.ndarray | None = field(default=None, repr=False)
+    dtes: np.ndarray | None = field(default=None, repr=False)
+    force_spectrum: Spectrum | None = field(default=None, repr=False)
+    time_unit: str = ""
+
+    def in_seconds(self, scales: dict[str, float]) -> "TimeSeries":
+        """The record with its time in s and its spectra's frequency in Hz, the mesh forces in N and the DTE in
+        um (``scales``: :meth:`~gearsym.compile.system.System.physical_scales`); the states as they are."""
+        from dataclasses import replace
+
+        if self.time_unit:
+            raise ParameterError("this time series is already in seconds")
+        hz = 1.0 / ((self.period or 1.0) * scales["time"])   # one unit of the spectra's frequency, in Hz
+
+        def spectrum(s: Spectrum | None, factor: float) -> Spectrum | None:
+            return None if s is None else Spectrum(s.frequency * hz, s.amplitude * factor, "Hz")
+        return replace(self, t=self.t * scales["time"], period=None if self.period is None else
+                       self.period * scales["time"], spectrum=spectrum(self.spectrum, 1.0),
+                       forces=None if self.forces is None else self.forces * scales["force"],
+                       dtes=None if self.dtes is None else self.dtes * scales["length"] * 1e6,
+                       force_spectrum=spectrum(self.force_spectrum, scales["force"]), time_unit="s")
 
     def _names(self) -> list[str]:
         return list(self.state_names) if len(self.state_names) == len(self.y) else [f"y{k}" for k in range(len(self.y))]
@@ -230,7 +261,12 @@ def timeseries(system: System, y0=None, *, settings: Settings = Settings(),
         raise IntegrationError(sim.message, status=sim.status)
     spec = amplitude_spectrum(sim.y[:, :-1], unit / ts.samples_per_period, unit_period=T)
     strobe = sim.y[:, ::every].T.copy() if T is not None else np.empty((0, system.n_state))
-    return TimeSeries(sim.t, sim.y, strobe, spec, sim.events, T, system.state_names, dict(system.params))
+    forces = dtes = force_spec = None
+    if system.mesh_names:
+        forces, dtes, _ = system.mesh_series(sim.t, sim.y)
+        force_spec = amplitude_spectrum(forces[:, :-1], unit / ts.samples_per_period, unit_period=T)
+    return TimeSeries(sim.t, sim.y, strobe, spec, sim.events, T, system.state_names, dict(system.params),
+                      tuple(system.mesh_names), forces, dtes, force_spec)
 
 
 __all__ = ["Spectrum", "TimeSeries", "TimeSeriesSettings", "amplitude_spectrum", "timeseries"]

@@ -364,8 +364,9 @@ def add_timeseries(sub) -> None:
              help="upper limit of the spectrum panel, in forcing frequencies (default 5)")
     o.add(p, o.TABLE, o.FORMAT)
     v.option(p, "--spectrum-out", rule=o.TABLE.rule, default=None,
-             help="table of the amplitude spectrum (frequency and every state): X.csv, or X.mat with --format mat")
-    o.add(p, o.PLOT)
+             help="table of the amplitude spectrum (frequency, every state and, for a gear train, every mesh "
+                  "force): X.csv, or X.mat with --format mat")
+    o.add(p, o.PLOT, o.UNITS)
     v.cross(p, o.format_agrees, needs=("out", "spectrum_out", "format"))
     p.set_defaults(run=run_timeseries)
 
@@ -378,36 +379,64 @@ def run_timeseries(args) -> int:
     ts = TimeSeriesSettings(transient=args.transient, duration=args.duration,
                             samples_per_period=args.samples_per_period)
     model, system, coordinate = _build(args, forced=False)
+    scales = system.physical_scales() if args.units == "physical" else None   # refused before the work
     settings = _settings(args)
     series = timeseries(system, args.y0, settings=settings, ts=ts)
+    shown = series if scales is None else series.in_seconds(scales)   # s, Hz, N and um; the states as they are
     with DeferredSignals() as deferred:
-        spec = series.spectrum
+        spec = shown.spectrum
         name = system.state_names[coordinate]
+        force_unit, dte_unit = ("N", "um") if scales is not None else ("model", "model")
         peaks = sorted(range(1, len(spec.frequency)), key=lambda k: -spec.amplitude[coordinate, k])[:5]
         say(f"{model.name}: {len(series.t)} samples over {args.duration:g} "
               f"{'reference periods' if series.period else 'time units'}, {len(series.events)} switching crossings, "
               f"{len(series.poincare)} Poincaré points")
         say(f"largest spectral lines of {name} ({spec.unit}): "
               + ", ".join(f"{spec.frequency[k]:.4g} ({spec.amplitude[coordinate, k]:.4g})" for k in sorted(peaks)))
+        forces = shown.force_spectrum
+        for j, mesh in enumerate(shown.mesh_names):
+            top = sorted(sorted(range(1, len(forces.frequency)), key=lambda k: -forces.amplitude[j, k])[:5])
+            say(f"largest spectral lines of the force of mesh {mesh} ({forces.unit}; {force_unit}): "
+                + ", ".join(f"{forces.frequency[k]:.4g} ({forces.amplitude[j, k]:.4g})" for k in top))
+        force_columns = [f"force_{m}" for m in shown.mesh_names]
+        dte_columns = [f"dte_{m}" for m in shown.mesh_names]
         meta = model_meta(model, args.argv, args.option) | {
             "kind": "time series", "params": system.params, "settings": settings.as_dict(),
             "transient": args.transient, "duration": args.duration, "samples_per_period": args.samples_per_period,
-            "period": series.period}
+            "period": shown.period, "units": args.units, "column_units": {
+                "t": shown.time_unit or "model", **{s: "model" for s in system.state_names},
+                **{c: force_unit for c in force_columns}, **{c: dte_unit for c in dte_columns}}}
+        if scales is not None:
+            from gearsym.analysis.gear_quantities import physical_frequency
+
+            meta["physical"] = {"scales": scales} | physical_frequency(system, scales)
+            if "omega_rpm" in meta["physical"]:
+                say(f"mesh frequency {meta['physical']['omega_hz']:.6g} Hz: {meta['physical']['omega_rpm']:.6g} rpm "
+                    f"of {system.rpm_of}")
         writers = []
         if args.out is not None:
-            history = ([float(t), *[float(x) for x in y]] for t, y in zip(series.t, series.y.T))
-            writers.append(lambda: write_result(args.out, ["t", *system.state_names], history, meta))
+            history = ([float(shown.t[k]), *[float(x) for x in shown.y[:, k]],
+                        *([] if shown.forces is None else [*map(float, shown.forces[:, k]),
+                                                           *map(float, shown.dtes[:, k])])]
+                       for k in range(len(shown.t)))
+            writers.append(lambda: write_result(args.out, ["t", *system.state_names, *force_columns, *dte_columns],
+                                                history, meta))
         if args.spectrum_out is not None:
-            lines = ([float(f), *[float(a) for a in amp]] for f, amp in zip(spec.frequency, spec.amplitude.T))
-            writers.append(lambda: write_result(args.spectrum_out, ["frequency", *system.state_names], lines,
-                                               meta | {"kind": "amplitude spectrum", "frequency_unit": spec.unit,
-                                                       "mean_removed": True, "window": "rectangular"}))
+            lines = ([float(spec.frequency[k]), *[float(a) for a in spec.amplitude[:, k]],
+                      *([] if forces is None else map(float, forces.amplitude[:, k]))] for k in range(len(spec.frequency)))
+            writers.append(lambda: write_result(
+                args.spectrum_out, ["frequency", *system.state_names, *force_columns], lines,
+                meta | {"kind": "amplitude spectrum", "frequency_unit": spec.unit, "mean_removed": True,
+                        "window": "rectangular", "column_units": {
+                            "frequency": spec.unit, **{s: "model" for s in system.state_names},
+                            **{c: force_unit for c in force_columns}}}))
         if args.plot is not None:
             from gearsym.plot.timeseries import plot_timeseries
 
             title = f"{model.title}: {_params_text(system)}" if _params_text(system) else model.title
-            writers.append(lambda: [plot_timeseries(series, args.plot, coordinate=coordinate, title=title,
-                                                    window=args.window, max_frequency=args.max_frequency)])
+            top_frequency = args.max_frequency * (spec.frequency[1] / series.spectrum.frequency[1])   # in Hz, too
+            writers.append(lambda: [plot_timeseries(shown, args.plot, coordinate=coordinate, title=title,
+                                                    window=args.window, max_frequency=top_frequency)])
         written = write_each(writers)
     return _finish(None, written, "", deferred)
 

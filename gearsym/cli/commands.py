@@ -188,7 +188,7 @@ def run_periodic(args) -> int:
     from gearsym.io.tables import dumps
     from gearsym.build import open_model
 
-    from gearsym.analysis.gear_quantities import frequency_hz, orbit_quantities, summary_in_units
+    from gearsym.analysis.gear_quantities import orbit_quantities, physical_frequency, summary_in_units
 
     system, model = open_model(args.model, options=args.option, backend="c", forced=True)
     system = v.configure(system, args.set)
@@ -198,12 +198,19 @@ def run_periodic(args) -> int:
     data = orbit.as_dict() | {"model": model.name, "hash": model.model_hash, "units": args.units}
     meshes = []
     if system.mesh_names and orbit.converged:
-        meshes = [summary_in_units(m, scales) for m in orbit_quantities(system, orbit, settings=settings).meshes]
+        run = orbit_quantities(system, orbit, settings=settings)
+        meshes = [summary_in_units(m, scales) for m in run.meshes]
         data["meshes"] = meshes
+        data["mesh_span"] = [run.t0, run.t1]   # what the quantities are over: one period, in model time
+        time, force = (1.0, 1.0) if scales is None else (scales["time"], scales["force"])
+        data["mesh_history"] = {"t": [float(t) * time for t in run.times],   # the force on the orbit's grid
+                                "forces": {m: [float(f) * force for f in run.forces[:, j]]
+                                           for j, m in enumerate(system.mesh_names)},
+                                "units": {"t": "model" if scales is None else "s",
+                                          "forces": "model" if scales is None else "N"}}
     if scales is not None:
-        data["physical"] = {"scales": scales, "period_s": orbit.period * scales["time"]}
-        if "omega" in system.params:
-            data["physical"]["omega_hz"] = frequency_hz(system.params["omega"], scales)
+        data["physical"] = {"scales": scales, "period_s": orbit.period * scales["time"]} | physical_frequency(
+            system, scales)
     if args.json:
         say(dumps(data))
     else:
@@ -217,6 +224,10 @@ def run_periodic(args) -> int:
         say("multipliers: " + ", ".join(f"{z.real:.8g}{z.imag:+.8g}j (|{abs(z):.6g}|)" for z in orbit.multipliers))
         say({True: "stable", False: f"unstable ({orbit.label})", None: "stability not judged (not converged)"}[
             orbit.stable])
+        if "omega_hz" in data.get("physical", {}):
+            ph = data["physical"]
+            say(f"omega = {ph['omega_hz']:.8g} Hz (mesh frequency), period {ph['period_s']:.8g} s"
+                + (f", {ph['omega_rpm']:.8g} rpm of {ph['rpm_of']}" if "omega_rpm" in ph else ""))
         for m in meshes:
             unit = m["units"]
             say(f"mesh {m['mesh']}: {m['regime']}, contact loss {100 * m['contact_loss']:.4g} %, "

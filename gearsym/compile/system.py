@@ -78,6 +78,8 @@ class System:
     scales: dict[str, float] | None = field(default=None, repr=False)
     """The physical size of one unit of time (s), length (m) and force (N); ``None`` without physical parameters."""
     scales_missing: str = field(default="", repr=False)
+    rpm_of: str = field(default="", repr=False)
+    """The member whose shaft speed ``scales["rpm"]`` is of (the model file's ``operating.rpm_of``)."""
 
     @property
     def backend(self) -> str:
@@ -221,6 +223,34 @@ class System:
         self.library.mesh(t, y, self.p, self._sides(sides), out)
         return out[0::3].copy(), out[1::3].copy(), out[2::3].astype(int)
 
+    def mesh_series(self, t, y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`mesh_state` at each sample of a run: ``t`` of shape ``(m,)``, ``y`` of shape ``(n, m)`` (as
+        :func:`~gearsym.engine.simulate.simulate` gives them), each sample on the sides it lies on. Returns
+        ``(force, dte, contact)``, each of shape ``(n_mesh, m)``; the inputs are checked once, not per sample.
+
+        Raises
+        ------
+        NoMeshError
+            The model has no meshes.
+        ParameterError
+            ``t`` or ``y`` of another shape, or not finite real numbers.
+        """
+        self.require_meshes("mesh force")
+        times = np.asarray(t, dtype=float) if np.asarray(t).dtype.kind in "iuf" else None
+        states = np.asarray(y, dtype=float) if np.asarray(y).dtype.kind in "iuf" else None
+        n = len(self.state_names)
+        if (times is None or states is None or times.ndim != 1 or states.shape != (n, len(times))
+                or not (np.all(np.isfinite(times)) and np.all(np.isfinite(states)))):
+            shapes = f"t of shape {np.shape(t)} and y of shape {np.shape(y)}"[:200]
+            raise ParameterError(f"a run is times of shape (m,) and states of shape ({n}, m), finite real numbers "
+                                 f"({', '.join(self.state_names)}), not {shapes}" + (
+                                     "" if times is None or states is None or times.ndim != 1
+                                     or states.shape != (n, len(times)) else " with a value that is not finite"))
+        rows = np.ascontiguousarray(states.T)
+        out = np.empty((len(times), 3 * len(self.mesh_names)))
+        self.library.mesh_rows(np.ascontiguousarray(times), rows, self.p, out)
+        return out[:, 0::3].T.copy(), out[:, 1::3].T.copy(), out[:, 2::3].T.astype(int)
+
     def static_forces(self) -> np.ndarray:
         """The static mesh force of each mesh: the mean system's equilibrium (every mesh in drive contact, at rest,
         mean stiffness, no error, no torque fluctuation), solved for this parameter set.
@@ -264,7 +294,7 @@ class System:
         state = {"name": self.name, "model_hash": self.model_hash, "library": library,
                  "names": (self.state_names, self.param_names, self.switching_names), "params": dict(self.params),
                  "p": np.array(self.p), "check": self.check, "forced": self.forced, "scales": self.scales,
-                 "scales_missing": self.scales_missing}
+                 "scales_missing": self.scales_missing, "rpm_of": self.rpm_of}
         return (_restore, (state,))
 
     def with_params(self, **changes: float) -> "System":
@@ -294,7 +324,7 @@ def _restore(state: dict) -> System:
         library = reopen_python(where[0], state["name"], state["model_hash"])
     return System(state["name"], state["model_hash"], library, *state["names"], state["params"],
                   np.array(state["p"], dtype=float), state["check"], state["forced"], state.get("scales"),
-                  state.get("scales_missing", ""))
+                  state.get("scales_missing", ""), state.get("rpm_of", ""))
 
 
 def _evaluate(library, names, params: dict[str, float]) -> tuple[np.ndarray, str | None]:
@@ -390,4 +420,4 @@ def system_from_manifest(manifest, *, backend: str = "c", params: dict[str, floa
     values = dict(manifest.defaults) | dict(params or {})
     vector = _parameter_vector(library, names[1], {}, values, manifest.check, forced=manifest.forced)
     return System(manifest.name, manifest.model_hash, library, *names, vector["params"], vector["p"], manifest.check,
-                  manifest.forced, manifest.scales, manifest.scales_missing)
+                  manifest.forced, manifest.scales, manifest.scales_missing, manifest.rpm_of)
