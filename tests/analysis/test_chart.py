@@ -56,6 +56,7 @@ def strobe_period(omega: float, F: float, p: dict, periods: int = 600, last: int
     return 0
 
 
+@pytest.mark.slow
 def test_duffing_chart_has_one_fold_locus_through_both_seeding_curves_with_its_cusp(duffing_chart):
     system, chart = duffing_chart
     assert chart.complete

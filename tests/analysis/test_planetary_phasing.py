@@ -87,6 +87,7 @@ def sun_torque_harmonics(tmp_path, capsys, teeth):
     return spectrum[[l * PERIODS for l in range(9)]], spectrum, smallest
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("teeth, passes", [
     ((28, 112, 42), set(range(1, 9))),          # in phase: Z_s / N = 7, every harmonic
     ((29, 111, 41), {4, 8}),                     # sequential: l * 29 / 4 whole only for l = 4, 8

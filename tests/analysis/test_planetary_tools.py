@@ -155,6 +155,7 @@ def test_periodic_is_a_fixed_point_of_scipy_with_separation_at_every_mesh(orbit_
     assert d["stable"] == bool(np.max(np.abs(mult)) < 1)
 
 
+@pytest.mark.slow
 def test_resonance_with_subharmonics_gives_orbits_on_both_sides_of_the_folds(tmp_path, capsys):
     out = tmp_path / "r.csv"
     code = main(["resonance", "planetary", *EXCITED, "--range", "0.74", "0.84", "--subharmonics", "2",
@@ -268,6 +269,7 @@ def test_basins_find_both_orbits_between_the_folds(tmp_path, capsys):
         assert int(np.argmin(near)) == index and near[index] < 0.1 * near[1 - index], (row, near)
 
 
+@pytest.mark.slow
 def test_chart_fold_loci_do_not_move_with_the_load(tmp_path, capsys):
     """Without back-side contact the motion scales with the load: u = x - 1 and Fm enter the drive-side and the
     free-flight equations linearly and the separation surface is u = 0, so the folds lie at one omega for every Fm.

@@ -25,6 +25,7 @@ def test_periodic_two_stage_finds_an_orbit_of_five_mesh_periods(capsys):
     assert data["period"] == pytest.approx(5 * 2 * math.pi / omega, rel=1e-14)
 
 
+@pytest.mark.slow
 def test_poincare_and_lyapunov_and_bifurcation_run_on_two_stage(tmp_path, capsys):
     out = tmp_path / "p.csv"
     assert main(["poincare", "two_stage", "--points", "8", "--transient", "20", "--out", str(out), "--quiet"]) == 0

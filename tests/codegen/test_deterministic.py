@@ -26,6 +26,7 @@ def _digest(files) -> str:
     return hashlib.sha256("".join(files[k] for k in sorted(files)).encode()).hexdigest()
 
 
+@pytest.mark.slow
 def test_generation_is_the_same_under_any_hash_seed():
     here = {name: _digest(generate(model(name)).files) for name in NAMES}
     seed = "1" if os.environ.get("PYTHONHASHSEED") == "0" else "0"

@@ -76,7 +76,7 @@ def test_an_ode_model_has_no_mesh_and_is_unchanged():
     assert new == fields and forces == []
 
 
-@pytest.mark.parametrize("name, named", [("idler_train", 1), ("planetary", 8), ("back_to_back", 2)])
+@pytest.mark.parametrize("name, named", [("idler_train", 1), pytest.param("planetary", 8, marks=pytest.mark.slow), ("back_to_back", 2)])
 def test_the_drivetrains_generated_field_is_the_derived_equations(name, named, tmp_path, monkeypatch):
     from pathlib import Path
 

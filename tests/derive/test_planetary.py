@@ -217,7 +217,8 @@ def planetary_text(n: int, teeth: tuple[int, int, int]) -> str:
                         f"teeth = {{ sun = {zs}, ring = {zr}, planet = {zp} }}")
 
 
-@pytest.mark.parametrize("n, teeth", [(3, (30, 114, 42)), (4, (29, 111, 41)), (5, (29, 111, 41))])
+@pytest.mark.parametrize("n, teeth", [(3, (30, 114, 42)), pytest.param(4, (29, 111, 41), marks=pytest.mark.slow),
+                                     pytest.param(5, (29, 111, 41), marks=pytest.mark.slow)])
 def test_planet_modes_have_multiplicity_n_minus_1_with_sun_ring_carrier_still(n, teeth, tmp_path):
     path = tmp_path / f"planetary{n}.toml"
     path.write_text(planetary_text(n, teeth))

@@ -71,6 +71,7 @@ def on_curve(system, curve, omega: float, y: np.ndarray) -> bool:
     return False
 
 
+@pytest.mark.slow
 def test_the_one_shaft_curve_holds_every_orbit_that_shooting_sweeps_find(tmp_path, capsys):
     """The command of issue 19: it used to trace only the fold at 0.500-0.514 and stop at 0.5."""
     out = tmp_path / "one.csv"

@@ -51,6 +51,7 @@ def figures(monkeypatch):
         plt.close(fig)
 
 
+@pytest.mark.slow
 def test_neimark_sacker_points_are_located_listed_and_marked(tmp_path, capsys, figures):
     import csv
 

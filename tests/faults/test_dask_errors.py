@@ -226,6 +226,7 @@ def test_a_point_that_kills_its_workers_is_one_clear_error(nannied):
         list(executor.map(always_die_on_two, range(4)))
 
 
+@pytest.mark.slow
 def test_a_scheduler_killed_mid_run_keeps_the_points_done(tmp_path):
     info = tmp_path / "scheduler.json"
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}

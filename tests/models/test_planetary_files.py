@@ -118,6 +118,7 @@ def test_base_radii_must_share_one_base_pitch(tmp_path):
         load_train(write(tmp_path, text))
 
 
+@pytest.mark.slow
 def test_base_radii_and_carrier_radius_give_the_same_model(tmp_path):
     alpha = math.radians(24.6)
     r = {k: 0.5 * 2.5e-3 * z * math.cos(alpha) for k, z in (("sun", 29), ("ring", 111), ("planet", 41))}
