@@ -412,13 +412,4 @@ def run_timeseries(args) -> int:
     return _finish(None, written, "", deferred)
 
 
-COMMANDS = (add_bifurcation, add_poincare, add_lyapunov, add_timeseries)
-
-
-def add_chaos(sub) -> None:
-    """Register the four chaos commands (one entry of :data:`gearsym.cli.commands.REGISTRY`)."""
-    for add in COMMANDS:
-        add(sub)
-
-
-__all__ = ["ModelRef", "add_chaos"]
+__all__ = ["ModelRef", "add_bifurcation", "add_lyapunov", "add_poincare", "add_timeseries"]

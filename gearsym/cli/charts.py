@@ -264,10 +264,4 @@ def run_basins(args) -> int:
                    asked=args.out is not None or args.plot is not None, empty="no cell finished", limits=limits)
 
 
-def add_charts(sub) -> None:
-    """Register ``chart`` and ``basins`` (one entry of :data:`gearsym.cli.commands.REGISTRY`)."""
-    add_chart(sub)
-    add_basins(sub)
-
-
-__all__ = ["add_charts"]
+__all__ = ["add_basins", "add_chart"]

@@ -1,4 +1,5 @@
-"""Sub-commands. Each ``add_*`` registers one and points it at a ``run_*``.
+"""Sub-commands. Each ``add_*`` registers one and points it at a ``run_*``
+(:data:`gearsym.cli.main.COMMANDS` names the module and function of each).
 
 Every option that several commands take is declared once, in
 :mod:`gearsym.cli.options`; the others beside their command. Every number,
@@ -16,11 +17,6 @@ from pathlib import Path
 from gearsym.abi import HEADER_NAME
 from gearsym.cli import options as o
 from gearsym.cli import validate as v
-from gearsym.cli.chaos import add_chaos
-from gearsym.cli.doctor import add_doctor
-from gearsym.cli.charts import add_charts
-from gearsym.cli.reproduce import add_reproduce
-from gearsym.cli.scale import add_map
 from gearsym.io import paths
 from gearsym.io.terminal import say
 
@@ -415,6 +411,3 @@ def _demo(args, out: Path, model) -> int:
         raise KeyboardInterrupt
     return 3 if problems else 0
 
-
-REGISTRY = (add_models, add_derive, add_generate, add_periodic, add_resonance, add_map, add_demo, add_doc, add_chaos,
-            add_charts, add_reproduce, add_doctor)

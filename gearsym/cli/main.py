@@ -55,9 +55,49 @@ class _Parser(argparse.ArgumentParser):
             say(message, stream=file if file is not None else sys.stderr, end="")
 
 
-def build_parser() -> argparse.ArgumentParser:
+COMMANDS: dict[str, tuple[str, str]] = {
+    "models": ("gearsym.cli.commands", "add_models"),
+    "derive": ("gearsym.cli.commands", "add_derive"),
+    "generate": ("gearsym.cli.commands", "add_generate"),
+    "periodic": ("gearsym.cli.commands", "add_periodic"),
+    "resonance": ("gearsym.cli.commands", "add_resonance"),
+    "map": ("gearsym.cli.scale", "add_map"),
+    "demo": ("gearsym.cli.commands", "add_demo"),
+    "doc": ("gearsym.cli.commands", "add_doc"),
+    "bifurcation": ("gearsym.cli.chaos", "add_bifurcation"),
+    "poincare": ("gearsym.cli.chaos", "add_poincare"),
+    "lyapunov": ("gearsym.cli.chaos", "add_lyapunov"),
+    "timeseries": ("gearsym.cli.chaos", "add_timeseries"),
+    "chart": ("gearsym.cli.charts", "add_chart"),
+    "basins": ("gearsym.cli.charts", "add_basins"),
+    "reproduce": ("gearsym.cli.reproduce", "add_reproduce"),
+    "doctor": ("gearsym.cli.doctor", "add_doctor"),
+}
+"""Every command, in the order ``gearsym --help`` lists them: the module and the function that registers it.
+
+A command line that names one of them builds (and imports) that command alone (:func:`build_parser`)."""
+
+
+def chosen_command(argv: Sequence[str]) -> str | None:
+    """The command ``argv`` names, if it is one of :data:`COMMANDS` and only ``--debug`` comes before it.
+
+    Anything else before it (``--help``, ``--version``, an abbreviation, ``--``) gives ``None``: the full parser."""
+    for word in argv:
+        if word != "--debug":
+            return word if word in COMMANDS else None
+    return None
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of the ``gearsym`` command line: with every command, or with ``command`` alone.
+
+    A parser with one command parses a command line naming it exactly as the full parser does (the other
+    commands only add choices argparse never reaches), without importing or building the others: a cached
+    command starts sooner (docs/performance.md). Anything else (``--help``, an unknown command) gets them all.
+    """
+    import importlib
+
     from gearsym._version import __version__
-    from gearsym.cli import commands
     from gearsym.cli import options as o
 
     parser = _Parser(prog="gearsym",
@@ -66,12 +106,13 @@ def build_parser() -> argparse.ArgumentParser:
     o.add(parser, o.DEBUG)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
-    for register in commands.REGISTRY:
-        register(sub)
-    for name, command in sub.choices.items():
-        o.add(command, o.DEBUG)   # --derive-budget SECONDS: every command that loads a model (docs/derivation.md)
+    for name in [command] if command is not None else COMMANDS:
+        module, function = COMMANDS[name]
+        getattr(importlib.import_module(module), function)(sub)
+    for name, parsed in sub.choices.items():
+        o.add(parsed, o.DEBUG)   # --derive-budget SECONDS: every command that loads a model (docs/derivation.md)
         if name != "models":
-            o.add(command, o.DERIVE_BUDGET)
+            o.add(parsed, o.DERIVE_BUDGET)
     return parser
 
 
@@ -88,7 +129,7 @@ def _run(argv: list[str]) -> int:
         from gearsym.cli import validate   # inside: a Ctrl-C or SIGTERM during the imports is "interrupted" too
 
         try:
-            args = build_parser().parse_args(argv)
+            args = build_parser(chosen_command(argv)).parse_args(argv)
         except SystemExit as done:  # --help, --version
             return done.code if isinstance(done.code, int) else 0
         debug = bool(getattr(args, "debug", False))

@@ -41,9 +41,6 @@ import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-import filelock
-import platformdirs
-
 from gearsym._version import __version__
 from gearsym.abi import ABI_VERSION
 from gearsym.compile.entries import QUARANTINED, BadEntry, heal, lock_path, read_entry, remove_quarantined, say
@@ -74,6 +71,8 @@ def cache_dir() -> Path:
     env = os.environ.get("GEARSYM_CACHE_DIR")
     if env:
         return Path(env).expanduser().absolute()
+    import platformdirs   # here: with GEARSYM_CACHE_DIR set it is not needed
+
     return Path(platformdirs.user_cache_dir("gearsym", appauthor=False))
 
 
@@ -164,15 +163,30 @@ def resolve_lock_timeout(value: float | None = None) -> float:
     return seconds
 
 
+def platform_tag() -> str:
+    """The platform as a cache key holds it: the system, its release, the machine and the C library.
+
+    ``platform.platform()`` says as much, but runs ``uname -p`` in a subprocess and reads the interpreter's
+    binary for the C library's version, some 10 ms of every command's start; ``confstr`` asks the C library.
+    """
+    try:
+        libc = os.confstr("CS_GNU_LIBC_VERSION") or ""
+    except (AttributeError, ValueError, OSError):   # not glibc (macOS, musl, Windows)
+        libc = ""
+    return "-".join([platform.system(), platform.release(), platform.machine(), libc])
+
+
 def cache_key(source: str, compiler: str, compiler_version: str, flags: list[str]) -> str:
     """The 32-hex-digit cache key of a build."""
-    parts = [source, compiler, compiler_version, " ".join(flags), platform.platform(), platform.machine(),
+    parts = [source, compiler, compiler_version, " ".join(flags), platform_tag(), platform.machine(),
              __version__, str(ABI_VERSION)]
     return digest("\0".join(parts).encode())[:32]
 
 
 @contextlib.contextmanager
 def _locked(path: Path, timeout: float) -> Iterator[None]:
+    import filelock   # here, not at the top: a cache hit takes no lock, and importing filelock costs 20 ms
+
     lock = filelock.FileLock(str(path))
     try:
         try:
@@ -215,7 +229,7 @@ def clean_stale_files(root: Path, *, max_age: float = STALE_AGE, held: str | Non
     now = time.time()
     stale: dict[str, list[Path]] = {}
     try:
-        entries = list(os.scandir(root))
+        entries = [e for e in os.scandir(root) if e.name.startswith(".")]  # both kinds of name begin with "."
     except OSError:
         return []
     for entry in entries:
@@ -225,7 +239,11 @@ def clean_stale_files(root: Path, *, max_age: float = STALE_AGE, held: str | Non
         with contextlib.suppress(OSError):
             if now - entry.stat(follow_symlinks=False).st_mtime > max_age:
                 stale.setdefault(match["key"], []).append(Path(entry.path))
-    removed = remove_quarantined(root, max_age=max_age)
+    removed = remove_quarantined(root, max_age=max_age, entries=entries)
+    if not stale:
+        return removed
+    import filelock
+
     for key, paths in stale.items():
         if key == held:
             removed += _remove(paths)

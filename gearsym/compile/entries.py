@@ -166,19 +166,22 @@ def move_aside(path: Path, key: str) -> Path:
     return target
 
 
-def remove_quarantined(root: Path, *, max_age: float) -> list[Path]:
+def remove_quarantined(root: Path, *, max_age: float, entries: list[os.DirEntry] | None = None) -> list[Path]:
     """Delete the entries moved aside in ``root`` more than ``max_age`` seconds ago; return those deleted.
 
     Nothing ever opens a quarantined entry, so no lock is needed. A directory
     is removed with its contents (``shutil.rmtree`` does not follow links);
-    anything else is unlinked.
+    anything else is unlinked. ``entries``: ``root``'s entries as the caller
+    has just listed them (at least every one whose name begins with ``.``),
+    so that the directory is read once.
     """
     removed = []
     now = time.time()
-    try:
-        entries = list(os.scandir(root))
-    except OSError:
-        return []
+    if entries is None:
+        try:
+            entries = list(os.scandir(root))
+        except OSError:
+            return []
     for entry in entries:
         match = QUARANTINED.fullmatch(entry.name)
         if not match or now - int(match["time"]) <= max_age:

@@ -34,11 +34,12 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
+import sys
 import tempfile
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import lru_cache
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -164,11 +165,49 @@ def _texts(values: Any) -> list[str]:
     return values
 
 
-def _version(distribution: str) -> str:
-    try:
-        return metadata.version(distribution)
-    except metadata.PackageNotFoundError:
+def installed_version(distribution: str) -> str:
+    """The version of an installed distribution, as ``importlib.metadata.version`` reads it; ``"absent"`` if none.
+
+    The first ``<name>-<version>.dist-info`` or ``.egg-info`` on ``sys.path`` whose name matches (normalised as
+    importlib.metadata normalises it), and the ``Version`` field of its ``METADATA`` (or ``PKG-INFO``). Read
+    directly because importing ``importlib.metadata`` (with the email package it parses metadata with) costs
+    some 20 ms of every command's start, where this takes a fraction of a millisecond.
+    """
+    wanted = _normalised(distribution)
+    for entry in sys.path:
+        try:
+            children = os.listdir(entry or ".")
+        except OSError:   # not a directory (a zip file, a missing entry)
+            continue
+        for child in children:
+            low = child.lower()
+            if low.endswith((".dist-info", ".egg-info")) and _normalised(low.rpartition(".")[0].partition("-")[0]) \
+                    == wanted:
+                return _metadata_version(Path(entry or ".") / child)
+    return "absent"
+
+
+def _normalised(name: str) -> str:
+    return re.sub(r"[-_.]+", "-", name).lower().replace("-", "_")
+
+
+def _metadata_version(info: Path) -> str:
+    """The ``Version`` field of the metadata in ``info`` (a ``.dist-info`` or ``.egg-info`` directory or file)."""
+    for candidate in (info / "METADATA", info / "PKG-INFO", info):
+        try:
+            text = candidate.read_text(encoding="utf-8", errors="replace")
+        except OSError:
+            continue
+        if not text:
+            continue
+        for line in text.splitlines():
+            if not line.strip():
+                break   # the end of the headers
+            field, sep, value = line.partition(":")
+            if sep and field.lower() == "version":
+                return value.strip()
         return "absent"
+    return "absent"
 
 
 @lru_cache(maxsize=None)
@@ -187,12 +226,28 @@ def generator_fingerprint() -> str:
     h = hashlib.sha256()
     roots = [("templates", templates_dir())] + [(name, _PACKAGE / name) for name in GENERATOR_SOURCES]
     for label, root in roots:
-        pattern = "*" if label == "templates" else "*.py"
-        for path in sorted(p for p in root.rglob(pattern) if p.is_file() and "__pycache__" not in p.parts):
-            h.update(f"{label}/{path.relative_to(root).as_posix()}\0".encode())
-            h.update(hashlib.sha256(path.read_bytes()).digest())
-    h.update(f"sympy {_version('sympy')}\0jinja2 {_version('jinja2')}".encode())
+        for relative in _source_files(root, suffix="" if label == "templates" else ".py"):
+            h.update(f"{label}/{relative}\0".encode())
+            h.update(hashlib.sha256((root / relative).read_bytes()).digest())
+    h.update(f"sympy {installed_version('sympy')}\0jinja2 {installed_version('jinja2')}".encode())
     return h.hexdigest()
+
+
+def _source_files(root: Path, *, suffix: str) -> list[str]:
+    """The files under ``root`` whose names end in ``suffix``, outside ``__pycache__``, as sorted relative paths.
+
+    What ``sorted(root.rglob("*" + suffix))`` lists (files only, symbolic links to directories not followed,
+    in the order of their parts), in a tenth of its time.
+    """
+    if "__pycache__" in root.parts:
+        return []
+    found = []
+    for here, folders, files in os.walk(root):
+        folders[:] = sorted(f for f in folders if f != "__pycache__")
+        base = Path(here).relative_to(root).parts
+        found += [(*base, name) for name in folders + files
+                  if name.endswith(suffix) and os.path.isfile(os.path.join(here, name))]
+    return ["/".join(parts) for parts in sorted(found)]
 
 
 ORIGINS = ("file", "train", "ode")

@@ -17,7 +17,7 @@ import pytest
 
 from gearsym.cli import options as o
 from gearsym.cli import validate as v
-from gearsym.cli.main import build_parser
+from gearsym.cli.main import COMMANDS, build_parser, chosen_command
 
 ATTRIBUTES = ("dest", "nargs", "const", "default", "type", "choices", "required", "help", "metavar")
 
@@ -39,6 +39,54 @@ def uses() -> dict[str, list[tuple[str, argparse.Action, object]]]:
             for flag in action.option_strings or [action.dest]:
                 found[flag].append((name, action, rules.get(action.dest)))
     return found
+
+
+def _comparable(value):
+    """A parser's value with each function (a rule, a check, a ``run_*``; lambdas are made anew per parser)
+    replaced by its code, so that two builds of one command compare equal exactly when they declare the same."""
+    if callable(value) and hasattr(value, "__code__"):
+        return ("function", value.__code__)
+    if isinstance(value, (list, tuple)):
+        return tuple(_comparable(v) for v in value)
+    if isinstance(value, dict):
+        return {k: _comparable(v) for k, v in value.items()}
+    return value
+
+
+def _declared(parser: argparse.ArgumentParser) -> tuple:
+    actions = [(tuple(a.option_strings), type(a).__name__, *(_comparable(getattr(a, k)) for k in ATTRIBUTES))
+               for a in parser._actions]
+    return parser.prog, parser.description, actions, _comparable(parser._defaults)
+
+
+def test_a_command_line_naming_one_command_builds_exactly_that_command():
+    full = commands()
+    assert list(full) == list(COMMANDS), "COMMANDS lists every command, in the help's order"
+    for name in COMMANDS:
+        sub = next(a for a in build_parser(name)._actions if isinstance(a, argparse._SubParsersAction))
+        assert list(sub.choices) == [name]
+        assert _declared(sub.choices[name]) == _declared(full[name]), name
+    argv = ["--debug", "periodic", "planetary", "--steps", "64", "--set", "omega=0.9", "--json"]
+    one, every = (vars(build_parser(c).parse_args(argv)) for c in (chosen_command(argv), None))
+    assert _comparable(one) == _comparable(every) and one["model"] == "planetary"
+
+
+@pytest.mark.parametrize("argv, command", [
+    (["periodic", "x"], "periodic"), (["--debug", "poincare"], "poincare"), (["lyapunov", "--debug"], "lyapunov"),
+    ([], None), (["--debug"], None), (["perio"], None), (["--help", "periodic"], None), (["-h", "periodic"], None),
+    (["--version", "periodic"], None), (["--deb", "periodic"], None), (["--", "periodic"], None)])
+def test_only_a_command_named_first_or_after_debug_gets_its_own_parser(argv, command):
+    """Anything else before the command (help, version, an abbreviation) takes the full parser, whose help
+    lists every command."""
+    assert chosen_command(argv) == command
+
+
+def test_the_help_without_a_command_lists_every_command(capsys):
+    with pytest.raises(SystemExit):
+        build_parser(chosen_command(["--help"])).parse_args(["--help"])
+    captured = capsys.readouterr()
+    text = captured.out + captured.err
+    assert all(f"    {name}" in text for name in COMMANDS)
 
 
 def shared() -> dict[str, list]:

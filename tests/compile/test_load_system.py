@@ -147,6 +147,49 @@ def test_the_generator_fingerprint_covers_the_templates(tmp_path, monkeypatch):
         mf.generator_fingerprint.cache_clear()
 
 
+def test_installed_versions_are_read_as_importlib_metadata_reads_them(tmp_path, monkeypatch):
+    """The fingerprint's sympy and jinja2 versions, read without importing importlib.metadata, are its answers."""
+    from importlib import metadata
+
+    info = tmp_path / "My_Pkg-1.2.3.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: my-pkg\nVersion: 1.2.3\n\nVersion: 9 (the body)\n")
+    (tmp_path / "other.pkg-0.5.egg-info").write_text("Metadata-Version: 1.1\nName: other.pkg\nVERSION: 0.5rc1\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    for name in ("sympy", "jinja2", "numpy", "Jinja2", "my.pkg", "MY_PKG", "other-pkg"):
+        assert mf.installed_version(name) == metadata.version(name), name
+    assert mf.installed_version("my-pkg") == "1.2.3" and mf.installed_version("other_pkg") == "0.5rc1"
+    with pytest.raises(metadata.PackageNotFoundError):
+        metadata.version("no-such-distribution")
+    assert mf.installed_version("no-such-distribution") == "absent"
+
+
+def test_the_fingerprint_lists_the_files_rglob_lists(tmp_path):
+    root = tmp_path / "pkg"
+    for name in ("a/b.py", "a/__pycache__/c.py", "a-b/x.py", "a/z/deep.py", ".hidden.py", "d.txt", "e.py/f.py"):
+        (root / name).parent.mkdir(parents=True, exist_ok=True)
+        (root / name).write_text(name)
+    (root / "link").symlink_to(root / "a", target_is_directory=True)   # not followed
+    (root / "file-link.py").symlink_to(root / "a" / "b.py")            # a file
+    (root / "dangling.py").symlink_to(root / "nowhere.py")             # not a file
+    for suffix in ("", ".py"):
+        expected = [p.relative_to(root).as_posix() for p in sorted(root.rglob("*" + suffix))
+                    if p.is_file() and "__pycache__" not in p.parts]
+        assert mf._source_files(root, suffix=suffix) == expected and len(expected) >= 6
+
+
+def test_the_platform_in_a_library_key_names_the_system_and_the_c_library():
+    import platform
+
+    from gearsym.compile.cache import platform_tag
+
+    tag = platform_tag()
+    assert tag.startswith(f"{platform.system()}-{platform.release()}-{platform.machine()}-")
+    name, version = platform.libc_ver()   # read from the interpreter's binary
+    if name == "glibc":
+        assert tag.endswith(f"-glibc {version}")
+
+
 @pytest.mark.parametrize("damage, says", [
     (lambda text: text[: len(text) // 2], "is not a readable manifest (truncated or altered)"),
     (lambda text: text.replace('"omega"', '"OMEGA"', 1), "does not match its recorded SHA-256"),
