@@ -4,15 +4,18 @@ Run from the repository root::
 
     python -m benchmarks.planetary    # writes benchmarks/results-planetary.json, its section of docs/performance.md
     python -m benchmarks.planetary --floor-only    # only C RK4 against the floor, printed (minutes less)
+    python -m benchmarks.planetary --start-only    # only the cached commands' start, printed
 
 One run measures, each in the same run so that the ratios are comparable:
 
 * a cold ``gearsym.load_system("planetary")`` (derive, generate, compile,
   manifest) and one forcing period, in a fresh interpreter with an empty
   ``GEARSYM_CACHE_DIR``, then the same cached;
-* a cached ``gearsym periodic planetary`` in a fresh interpreter, timed to its
-  first integration with the probe of ``tests/compile/test_cached_start.py``
-  (wall and CPU seconds, and whether sympy was imported), the median of 5;
+* every cached command of ``tests/compile/test_cached_start.py`` in a fresh
+  interpreter, timed to its first integration with that test's probe (wall
+  and CPU seconds, and whether sympy was imported), the median of 5, with
+  bytecode as an installed gearsym has it; and ``periodic planetary``
+  compiling gearsym from source at every start (:func:`cached_commands`);
 * gearsym's C RK4 (1024 steps a period, event location on) against
   ``benchmarks/planetary_floor.c``, a hand-written RK4 of the same equations
   with the stiffness tabulated, after checking that both compute the same
@@ -66,13 +69,56 @@ def timed(fn, repeats: int) -> tuple[float, float]:
     return min(wall), min(cpu)
 
 
-def startup(cache: str) -> list[dict]:
-    """Cold, then cached: load_system + one period in a fresh interpreter; then a cached command's first integration."""
-    from tests.compile.test_cached_start import PROBE
+def cached_commands(env: dict, runs: int) -> list[dict]:
+    """Every command of tests/compile/test_cached_start.py, cached, timed to its first integration (median of ``runs``).
 
+    Each in a fresh interpreter, as ``gearsym`` starts: first with bytecode (``PYTHONPYCACHEPREFIX``, written by one
+    run of each command that is not counted, as pip writes it when it installs gearsym), then ``periodic planetary``
+    compiling gearsym's modules from source at every start (a copy of the checkout's ``gearsym/`` and ``templates/``
+    without ``__pycache__``, under
+    ``PYTHONDONTWRITEBYTECODE=1``: how this repository's sandbox runs it).
+    """
+    import shutil
+
+    from tests.compile.test_cached_start import COMMANDS, PLANETARY, PROBE
+
+    cases = [(f"{argv[0]} {argv[1]}", argv) for argv, _ in (*COMMANDS.values(), *PLANETARY.values())]
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="gearsym-bytecode-") as scratch:
+        with_bytecode = {k: v for k, v in env.items() if k != "PYTHONDONTWRITEBYTECODE"} | {
+            "PYTHONPYCACHEPREFIX": str(Path(scratch) / "pycache")}
+        source = Path(scratch) / "source"
+        for folder in ("gearsym", "templates"):   # the checkout's layout: the same sources, so the same cache keys
+            shutil.copytree(ROOT / folder, source / folder, ignore=shutil.ignore_patterns("__pycache__"))
+        from_source = env | {"PYTHONDONTWRITEBYTECODE": "1"}
+        for condition, where, environment, chosen in (("bytecode", ROOT, with_bytecode, cases),
+                                                      ("source", source, from_source, cases[-2:-1])):
+            for name, argv in chosen:
+                probes = []
+                for run in range(runs + (condition == "bytecode")):
+                    out = subprocess.run([sys.executable, "-c", PROBE, repr(time.time()), *argv], capture_output=True,
+                                         text=True, env=environment, cwd=where, check=True)
+                    if run or condition == "source":   # the first run with bytecode writes it
+                        probes.append(json.loads(out.stderr.strip().splitlines()[-1]))
+                assert all(p["code"] == 0 and "since_launch" in p for p in probes), name
+                if condition == "source":
+                    assert not (source / "gearsym" / "__pycache__").exists(), "no bytecode was written"
+                rows.append({"phase": "cached command", "command": f"gearsym {name}", "bytecode": condition,
+                             "since_launch": statistics.median(p["since_launch"] for p in probes),
+                             "cpu": statistics.median(p["cpu"] for p in probes),
+                             "runs": [[p["since_launch"], p["cpu"]] for p in probes],
+                             "sympy": any(p["loaded"] or p["at_exit"] for p in probes)})
+                print(f"  cached gearsym {name} ({condition}): first integration after {rows[-1]['since_launch']:.3f} s "
+                      f"({rows[-1]['cpu']:.3f} CPU s)", file=sys.stderr, flush=True)
+    return rows
+
+
+def startup(cache: str, *, runs: int = 5, cold: bool = True) -> list[dict]:
+    """Cold, then cached: load_system + one period in a fresh interpreter; then the cached commands' first
+    integration (:func:`cached_commands`). Without ``cold`` only the latter (the models are built first)."""
     env = dict(os.environ, GEARSYM_CACHE_DIR=cache)
     rows = []
-    for phase in ("cold", "cached"):
+    for phase in ("cold", "cached") if cold else ():
         wall, cpu = time.perf_counter(), children_cpu()
         out = subprocess.run([sys.executable, "-c", STARTUP, "planetary"], capture_output=True, text=True, env=env,
                              cwd=ROOT, check=True)
@@ -82,19 +128,9 @@ def startup(cache: str) -> list[dict]:
         print(f"  planetary {phase}: first period after {report['first_period']:.3f} s; process "
               f"{rows[-1]['process_seconds']:.2f} s wall, {rows[-1]['process_cpu_seconds']:.2f} s CPU with its "
               f"compiler (sympy imported: {report['sympy']})", file=sys.stderr, flush=True)
-    probes = []
-    for _ in range(5):
-        out = subprocess.run([sys.executable, "-c", PROBE, repr(time.time()), "periodic", "planetary"],
-                             capture_output=True, text=True, env=env, cwd=ROOT, check=True)
-        probes.append(json.loads(out.stderr.strip().splitlines()[-1]))
-    assert all(p["code"] == 0 for p in probes)
-    rows.append({"phase": "cached command", "command": "gearsym periodic planetary",
-                 "since_launch": statistics.median(p["since_launch"] for p in probes),
-                 "cpu": statistics.median(p["cpu"] for p in probes),
-                 "sympy": any(p["loaded"] or p["at_exit"] for p in probes)})
-    print(f"  cached gearsym periodic planetary: first integration after {rows[-1]['since_launch']:.3f} s "
-          f"({rows[-1]['cpu']:.3f} CPU s)", file=sys.stderr, flush=True)
-    return rows
+    for name in ("micro_segment",) + (() if cold else ("planetary",)):   # the cached commands' other model
+        subprocess.run([sys.executable, "-c", STARTUP, name], capture_output=True, env=env, cwd=ROOT, check=True)
+    return rows + cached_commands(env, runs)
 
 
 def against_floor(quick: bool) -> dict:
@@ -153,7 +189,12 @@ def against_floor(quick: bool) -> dict:
 def section(results: dict) -> str:
     m = results["machine"]
     rows = {r["phase"]: r for r in results["startup"]}
-    cold, cached, command = rows["cold"], rows["cached"], rows["cached command"]
+    cold, cached = rows["cold"], rows["cached"]
+    commands = [r for r in results["startup"] if r["phase"] == "cached command"]
+    installed = [r for r in commands if r["bytecode"] == "bytecode"]
+    slowest = max(installed, key=lambda r: r["since_launch"])
+    source = next(r for r in commands if r["bytecode"] == "source")
+    sympy = "yes" if any(r["sympy"] for r in commands) else "no"
     f = results["floor"]
     load = ", ".join(f"{x:.2f}" for x in m["load_average_at_start"] or [])
     lines = [
@@ -168,9 +209,9 @@ def section(results: dict) -> str:
         f"{cold['process_seconds']:.2f} s wall, {cold['process_cpu_seconds']:.2f} s CPU with its compiler | < 20 s |",
         f"| the same, cached | {cached['first_period']:.3f} s, sympy imported: {'yes' if cached['sympy'] else 'no'}"
         f" | |",
-        f"| cached `gearsym periodic planetary`: first integration after launch (median of 5) | "
-        f"{command['since_launch']:.3f} s wall, {command['cpu']:.3f} s CPU, sympy imported: "
-        f"{'yes' if command['sympy'] else 'no'} | < 0.5 s, no sympy |",
+        f"| a cached command's first integration after launch: the slowest of the {len(installed)} below "
+        f"(`{slowest['command']}`, median of {len(slowest['runs'])}) | {slowest['since_launch']:.3f} s wall, "
+        f"{slowest['cpu']:.3f} s CPU; sympy imported: {sympy} | < 0.5 s, no sympy |",
         f"| C RK4 ({STEPS} steps/period) over the hand-written floor, all meshes in contact | "
         f"{f['contact']['ratio']:.2f}× in CPU time ({f['contact']['ms_per_period']:.4f} against "
         f"{f['contact']['floor_ms_per_period']:.4f} ms/period; wall {f['contact']['wall_ratio']:.2f}×) | < 2× |",
@@ -186,6 +227,19 @@ def section(results: dict) -> str:
         f"periods against RK4 at 16384 steps/period, gearsym {f['separating']['error']:.1e}, floor "
         f"{f['separating']['floor_error']:.1e} (in contact: {f['contact']['error']:.1e} and "
         f"{f['contact']['floor_error']:.1e}).", "",
+        "The cached commands are those of `tests/compile/test_cached_start.py`, each in a fresh interpreter timed "
+        "by its probe (from the parent's launch to the first call of `gearsym.engine.integrate.flow`; CPU: the "
+        "process's own seconds by then), with the bytecode an installed gearsym has (pip writes it when it "
+        "installs; here one run of each command that is not counted writes it under `PYTHONPYCACHEPREFIX`):", "",
+        "| command | wall [s], median | CPU [s], median | wall (CPU) of each run [s] |", "| --- | --- | --- | --- |",
+        *[f"| `{r['command']}` | {r['since_launch']:.3f} | {r['cpu']:.3f} | "
+          + ", ".join(f"{w:.2f} ({c:.2f})" for w, c in r["runs"]) + " |" for r in installed],
+        "",
+        f"Without bytecode, compiling gearsym's modules from source at every start (`PYTHONDONTWRITEBYTECODE=1` "
+        f"and no `__pycache__`, as this repository's sandbox runs it), `{source['command']}` reached its first "
+        f"integration after {source['since_launch']:.3f} s wall, {source['cpu']:.3f} s CPU (median of "
+        f"{len(source['runs'])}). The load average was "
+        + ", ".join(f"{x:.2f}" for x in m.get("load_average_at_end") or []) + " at the end of the run.", "",
         END,
     ]
     return "\n".join(lines) + "\n"
@@ -212,7 +266,18 @@ def main(argv=None) -> int:
     ap.add_argument("--json", default=None, help="raw results (default benchmarks/results-planetary.json)")
     ap.add_argument("--floor-only", action="store_true",
                     help="only C RK4 against the floor (no cold build); prints its results and writes nothing")
+    ap.add_argument("--start-only", action="store_true",
+                    help="only the cached commands' start (the models are built first, untimed); prints its results "
+                         "and writes nothing")
     args = ap.parse_args(argv)
+    if args.start_only:
+        results = {"machine": machine(), "command": "python -m benchmarks.planetary --start-only",
+                   "started": time.strftime("%Y-%m-%d %H:%M:%S")}
+        with tempfile.TemporaryDirectory(prefix="gearsym-planetary-cache-") as cache:
+            results["startup"] = startup(cache, cold=False)
+        results["machine"]["load_average_at_end"] = list(os.getloadavg())
+        print(json.dumps(results, indent=2))
+        return 0
     if args.floor_only:
         results = {"machine": machine(), "command": "python -m benchmarks.planetary --floor-only"
                    + (" --quick" if args.quick else ""), "started": time.strftime("%Y-%m-%d %H:%M:%S"),
