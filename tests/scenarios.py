@@ -202,9 +202,22 @@ def reference_orbit(field, surfaces, T, guess):
     return y, lam[np.argsort(-np.abs(lam), kind="stable")]
 
 
-def gate_field(c, F, omega):
-    """``gate_oscillator``: x'' = -x - c [x > 0] x' + F cos(omega t)."""
-    return lambda t, y, s: np.array([y[1], -y[0] - (c * y[1] if s[0] > 0 else 0.0) + F * np.cos(omega * t)])
+def gate_reference(params, **changes):
+    """``gate_oscillator`` (tests/data/ode) written again in numpy: ``(field, surfaces)`` at ``params`` (a model's
+    ``params``, with ``changes``), for :func:`piecewise_flow` and :func:`reference_orbit`.
+
+    x'' = -x - c [x > 0] x' + F cos(omega t); the one surface is h = x.
+    """
+    p = dict(params) | changes
+    c, F, omega = p["c"], p["F"], p["omega"]
+    return (lambda t, y, s: np.array([y[1], -y[0] - (c * y[1] if s[0] > 0 else 0.0) + F * np.cos(omega * t)]),
+            [lambda t, y: y[0]])
+
+
+def gate_flow(params, y0, t0, t1, **tolerances):
+    """The gate oscillator at ``params`` from ``(t0, y0)`` to ``t1`` by scipy alone (:func:`piecewise_flow`):
+    ``(y(t1), events)``."""
+    return piecewise_flow(*gate_reference(params), y0, t0, t1, **tolerances)
 
 
 def deadzone_field(zeta, b, Fm, F, omega):

@@ -29,7 +29,7 @@ from gearsym.analysis.shooting import shoot
 from gearsym.cli.main import main
 from gearsym.errors import EquilibriumError, SettingsError
 from tests.scenarios import HOPF_FAST, ODE, STOP_OSCILLATOR, gear, ode, text_model
-from tests.scenarios import gate_field, reference_orbit
+from tests.scenarios import gate_reference, reference_orbit
 
 LORENZ_SPROTT = (0.906, 0.0, -14.572)
 UEDA = (0.0999, -0.1499)
@@ -90,7 +90,7 @@ def test_on_a_discontinuous_ode_model_lambda1_matches_a_scipy_reference_orbit():
     p = s.params
     T = s.forcing_period
     guess = shoot(s).state
-    _, lam = reference_orbit(gate_field(p["c"], p["F"], p["omega"]), [lambda t, y: y[0]], T, guess)
+    _, lam = reference_orbit(*gate_reference(p), T, guess)
     r = lyapunov(s, guess, lyap=LyapunovSettings(transient=0, duration=1000, spectrum=True))
     np.testing.assert_allclose(r.exponents_per_time, np.log(np.abs(lam)) / T, atol=1e-3)
 

@@ -12,7 +12,7 @@ from gearsym.analysis.poincare import (PhaseSection, PlaneSection, PoincareSetti
 from gearsym.analysis.shooting import shoot
 from gearsym.errors import SettingsError, UnforcedModelError
 from tests.scenarios import gear, ode
-from tests.scenarios import gate_field, piecewise_flow
+from tests.scenarios import gate_flow
 
 
 @pytest.mark.parametrize("omega, multiple", [(0.5, 1), (0.9, 2)])
@@ -52,10 +52,10 @@ def test_a_switching_surface_section_holds_the_located_crossings():
     np.testing.assert_allclose(r.points[:, 0], 0.0, atol=1e-10)   # on the surface x = 0
     assert np.all(r.points[:, 1] > 0)                                # crossed upwards
     # the reference: scipy's own event location on the field written in numpy
-    _, events = piecewise_flow(gate_field(p["c"], p["F"], p["omega"]), [lambda t, y: y[0]], orbit.state, 0.0, T)
+    _, events = gate_flow(p, orbit.state, 0.0, T)
     t_up = next(t for t, k, side in events if side == 1)
     np.testing.assert_allclose(r.times[0], t_up, atol=1e-7)
-    y_up = piecewise_flow(gate_field(p["c"], p["F"], p["omega"]), [lambda t, y: y[0]], orbit.state, 0.0, t_up)[0]
+    y_up = gate_flow(p, orbit.state, 0.0, t_up)[0]
     np.testing.assert_allclose(r.points[0], y_up, atol=1e-7)
     np.testing.assert_allclose(r.points[1:], np.tile(r.points[0], (3, 1)), atol=1e-8)   # once per period
     both = poincare(s, orbit.state, section=SurfaceSection("h_x"), ps=PoincareSettings(points=4, transient=0))

@@ -16,7 +16,7 @@ from gearsym.engine.integrate import flow
 from gearsym.engine.simulate import period_segments, simulate
 from gearsym.errors import ParameterError, SettingsError
 from tests.scenarios import ODE, gear, ode
-from tests.scenarios import AIHARA_NEITHER, gate_field, piecewise_flow
+from tests.scenarios import AIHARA_NEITHER, gate_flow, piecewise_flow
 
 
 def duffing_field(p):
@@ -67,7 +67,7 @@ def test_crossings_of_a_discontinuous_ode_model_match_scipy(backend):
     T = s.forcing_period
     y0, t1 = [0.4, -0.2], 3 * T
     sol = simulate(s, y0, (0.0, t1), t_eval=[t1])
-    _, ref = piecewise_flow(gate_field(p["c"], p["F"], p["omega"]), [lambda t, y: y[0]], y0, 0.0, t1)
+    _, ref = gate_flow(p, y0, 0.0, t1)
     assert len(sol.events) == len(ref) >= 4
     np.testing.assert_allclose(sol.events.t, [e[0] for e in ref], atol=1e-8)
     assert list(sol.events.surface) == [e[1] for e in ref]
@@ -75,8 +75,7 @@ def test_crossings_of_a_discontinuous_ode_model_match_scipy(backend):
     # the state at each crossing lies on the surface x = 0, and matches the reference state there
     np.testing.assert_allclose(sol.events.y[:, 0], 0.0, atol=1e-9)
     for t, y in zip(sol.events.t[:3], sol.events.y[:3]):
-        np.testing.assert_allclose(y, piecewise_flow(gate_field(p["c"], p["F"], p["omega"]), [lambda t, y: y[0]],
-                                                     y0, 0.0, t)[0], atol=1e-7)
+        np.testing.assert_allclose(y, gate_flow(p, y0, 0.0, t)[0], atol=1e-7)
 
 
 def neither_shaft_field(omega):

@@ -15,7 +15,7 @@ import pytest
 
 import gearsym
 from gearsym.engine.integrate import flow
-from tests.scenarios import ODE, gate_field, piecewise_flow
+from tests.scenarios import ODE, gate_flow
 
 
 @pytest.mark.parametrize("backend", ["c", "python"])
@@ -25,8 +25,7 @@ def test_crossings_are_logged_where_scipy_finds_them_each_on_its_new_side(backen
     T = system.forcing_period
     y0 = np.array([0.3, -0.2])   # off the surface h = x
     out = flow(system, y0, 0.0, 3 * T, steps=3 * 512, log_events=64)
-    _, ref = piecewise_flow(gate_field(p["c"], p["F"], p["omega"]), [lambda t, y: y[0]], y0, 0.0, 3 * T,
-                            rtol=1e-13, atol=1e-14)
+    _, ref = gate_flow(p, y0, 0.0, 3 * T, rtol=1e-13, atol=1e-14)
     assert out.events == len(ref) == len(out.event_log) >= 4
     for row, (t, k, side) in zip(out.event_log, ref):
         assert row[0] == pytest.approx(t, abs=1e-7)
@@ -46,8 +45,7 @@ def test_the_papers_method_logs_each_change_of_side_with_the_side_of_its_state(b
     T = system.forcing_period
     y0 = np.array([0.3, -0.2])
     out = flow(system, y0, 0.0, 3 * T, steps=3 * 512, log_events=64, settings=Settings(events="paper"))
-    _, ref = piecewise_flow(gate_field(p["c"], p["F"], p["omega"]), [lambda t, y: y[0]], y0, 0.0, 3 * T,
-                            rtol=1e-13, atol=1e-14)
+    _, ref = gate_flow(p, y0, 0.0, 3 * T, rtol=1e-13, atol=1e-14)
     assert out.events == len(ref) == len(out.event_log) >= 4
     for row, (t, k, side) in zip(out.event_log, ref):
         h = system.switching(row[0], row[3:])[int(row[1])]

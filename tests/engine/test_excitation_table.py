@@ -13,7 +13,7 @@ import pytest
 
 import gearsym
 from gearsym.engine.integrate import flow
-from tests.scenarios import ODE, gate_field, piecewise_flow
+from tests.scenarios import ODE, gate_flow
 
 
 @pytest.mark.parametrize("steps", [330, 331])   # 330: the grid fits (T / H = 100); 331: it does not
@@ -23,6 +23,5 @@ def test_a_grid_that_does_not_fit_the_period_uses_the_true_excitations(steps):
     t1 = 3.3 * system.forcing_period
     y0 = np.array([0.3, -0.2])
     got = flow(system, y0, 0.0, t1, steps=steps).y
-    ref, _ = piecewise_flow(gate_field(p["c"], p["F"], p["omega"]), [lambda t, y: y[0]], y0, 0.0, t1,
-                            rtol=1e-13, atol=1e-14)
+    ref, _ = gate_flow(p, y0, 0.0, t1, rtol=1e-13, atol=1e-14)
     np.testing.assert_allclose(got, ref, atol=1e-6)

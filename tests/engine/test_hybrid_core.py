@@ -20,7 +20,7 @@ from gearsym.analysis.shooting import shoot
 from gearsym.engine.integrate import flow
 from gearsym.engine.settings import Settings
 from gearsym.errors import IntegrationError, ModelFileError
-from tests.scenarios import deadzone_field, fd_monodromy, gate_field, piecewise_flow, reference_orbit
+from tests.scenarios import deadzone_field, fd_monodromy, gate_reference, piecewise_flow, reference_orbit
 
 ROOT = Path(__file__).parents[2]
 ODE = ROOT / "tests" / "data" / "ode"
@@ -34,7 +34,7 @@ def _cases():
     dead = gearsym.derive(ODE / "deadzone_oscillator.toml")
     p, q = gate.params, dead.params
     return {
-        "gate": (gate, gate_field(p["c"], p["F"], p["omega"]), [lambda t, y: y[0]], None),
+        "gate": (gate, *gate_reference(p), None),
         "deadzone": (dead, deadzone_field(q["zeta"], q["b"], q["Fm"], q["F"], q["omega"]),
                      [lambda t, y: y[0] - q["b"], lambda t, y: y[0] + q["b"]], [0.8, 2.7]),
     }
@@ -88,7 +88,7 @@ def test_resonance_curve_over_three_to_one_runs_without_newton_failure(case, spa
     assert all(p.stable is not None for p in main.points)
     # one point of the curve against the reference
     mid = main.points[len(main.points) // 2]
-    field = (gate_field(system.params["c"], system.params["F"], mid.value) if case == "gate" else
+    field = (gate_reference(system.params, omega=mid.value)[0] if case == "gate" else
              deadzone_field(*(system.params[k] for k in ("zeta", "b", "Fm", "F")), mid.value))
     _, lam = reference_orbit(field, CASES[case][2], 2 * np.pi / mid.value, mid.state)
     np.testing.assert_allclose(mid.multipliers, lam, rtol=1e-6, atol=1e-6)
