@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import pickle
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -401,6 +401,24 @@ def fixed_start_task(task: _Task) -> SweepPoint:
                        cs=task.cs)
 
 
+def _earlier_points(earlier: Sequence[SweepPoint], values: np.ndarray) -> dict[int, SweepPoint]:
+    """``earlier`` by their places among ``values`` (the exact value); a point at no value, or twice, is refused."""
+    places = {float(v): k for k, v in enumerate(values)}
+    kept: dict[int, SweepPoint] = {}
+    problems = []
+    for point in earlier:
+        k = places.get(point.value) if isinstance(point, SweepPoint) and point.sweep == "fixed" else None
+        if k is None:
+            problems.append(f"an earlier point is not a fixed-start point of this range: {point!r}"[:200])
+        elif k in kept:
+            problems.append(f"two earlier points at {point.value!r}")
+        else:
+            kept[k] = point
+    if problems:
+        raise SettingsError(problems)
+    return kept
+
+
 def _picklable(value) -> bool:
     try:
         pickle.dumps(value)
@@ -413,7 +431,9 @@ def bifurcation_diagram(system: System, *, param: str = "omega", start: float, s
                         sweep: str = "up", y0=None, settings: Settings = Settings(),
                         ss: SweepSettings = SweepSettings(),
                         cs: ClassifySettings = ClassifySettings(), fixed_start: bool = False,
-                        executor: Executor | None = None, source: Callable[[], System] | None = None) -> SweepTable:
+                        executor: Executor | None = None, source: Callable[[], System] | None = None,
+                        earlier: Sequence[SweepPoint] = (),
+                        on_point: Callable[[SweepPoint], None] | None = None) -> SweepTable:
     """Sweep ``param`` over ``[start, stop]`` in steps of ``step`` and label the motion at every value.
 
     Parameters
@@ -437,6 +457,13 @@ def bifurcation_diagram(system: System, *, param: str = "omega", start: float, s
         A picklable zero-argument callable that rebuilds ``system`` in a worker
         process, for an executor with several workers when ``system`` itself
         does not pickle.
+    earlier : sequence of SweepPoint
+        Fixed-start mode: points already computed (a resumed run), each at
+        one of the values, which are not computed again; the table holds
+        them in their places.
+    on_point : callable, optional
+        Fixed-start mode: called with each point as it is computed (not with
+        ``earlier``), in the order they finish.
 
     Raises
     ------
@@ -461,9 +488,13 @@ def bifurcation_diagram(system: System, *, param: str = "omega", start: float, s
         problems.append(TypeProblem(f"fixed_start must be True or False, not {fixed_start!r}"[:120]))
     if source is not None and not callable(source):
         problems.append(TypeProblem(f"source must be a function that returns the System, not {source!r}"[:120]))
+    if (earlier or on_point is not None) and not fixed_start:
+        problems.append("earlier and on_point are for fixed-start mode (in a sweep each point starts from the one "
+                        "before)")
     if problems:
         raise SettingsError(problems)
     values = _check(system, param, start, stop, step, sweep)
+    kept = _earlier_points(earlier, values)
     y_start = start_state(system, y0)
     done: list[SweepPoint] = []
     if fixed_start:
@@ -477,7 +508,7 @@ def bifurcation_diagram(system: System, *, param: str = "omega", start: float, s
         return SweepTable(param, tuple(done), system.state_names, complete, ss)
 
     try:
-        with progress_bar(total, enabled=ss.progress, desc=runs[0][0]) as bar:
+        with progress_bar(total - len(kept), enabled=ss.progress, desc=runs[0][0]) as bar:
             if fixed_start:
                 executor = executor or Executor()
                 carrier = system if executor.workers == 1 or _picklable(system) else source
@@ -485,12 +516,16 @@ def bifurcation_diagram(system: System, *, param: str = "omega", start: float, s
                     raise SettingsError("fixed-start mode on several workers needs a System that pickles, or a "
                                         "picklable source() that rebuilds it")
                 base = tuple(sorted(system.params.items()))
-                tasks = [_Task(carrier, param, float(v), tuple(y_start), base, settings, ss, cs) for v in values]
-                arrived: dict[int, SweepPoint] = {}
+                places = [k for k in range(len(values)) if k not in kept]
+                tasks = [_Task(carrier, param, float(values[k]), tuple(y_start), base, settings, ss, cs)
+                         for k in places]
+                arrived: dict[int, SweepPoint] = dict(kept)
                 try:   # as the points finish, so that a stop keeps every point done
                     for k, point in executor.map_unordered(fixed_start_task, tasks,
                                                            describe=lambda t: f"{param} = {t.value:.6g}"):
-                        arrived[k] = point
+                        arrived[places[k]] = point
+                        if on_point is not None:
+                            on_point(point)
                         bar.update()
                 finally:
                     done.extend(arrived[k] for k in sorted(arrived))

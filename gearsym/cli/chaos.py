@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 from gearsym.cli import options as o
 from gearsym.cli import validate as v
+from gearsym.cli.fixed_table import open_partial, point_writer
+from gearsym.cli.results import partial_outputs, resume_problems
 from gearsym.io import paths
 from gearsym.io.atomic import write_each
 from gearsym.io.terminal import say
@@ -105,13 +107,23 @@ def add_bifurcation(sub) -> None:
              help="relative tolerance of a repeat of the Poincaré points (default 1e-6)")
     p.add_argument("--fixed-start", action="store_true",
                    help="every point from the same start state (--y0 or rest), run in parallel with --workers")
-    o.add(p, o.WORKERS, o.TABLE, o.FORMAT, o.PLOT, o.MAX_POINTS, o.TIME_LIMIT)
+    o.add(p, o.WORKERS, o.TABLE, o.FORMAT, o.PLOT, o.RESUME, o.OVERWRITE, o.MAX_POINTS, o.TIME_LIMIT)
     v.cross(p, o.format_agrees, needs=("out", "format"))
+    v.plan(p, lambda a: partial_outputs(a) if a.fixed_start else [], needs=("out",))
+    v.cross(p, _resume_cross, needs=("out",))
     v.option(p, "--ylim", rule=v.distinct_pair, nargs=2, default=None, metavar=("LO", "HI"),
              help="vertical range of the figure's diagram (default: all samples)")
     v.cross(p, _bifurcation_cross, needs=("step", "range", "record", "max_period", "workers"))
     v.cross(p, lambda a: v.swept(a, {a.param: f"--range (--param {a.param})"}), needs=("set",))
     p.set_defaults(run=run_bifurcation)
+
+
+def _resume_cross(a) -> list[str]:
+    """--fixed-start --out keeps a partial table, which --resume continues (gearsym.cli.fixed_table)."""
+    if a.fixed_start:
+        return resume_problems(a)
+    return [f"{flag} needs --fixed-start (in a sweep each point starts from the one before)"
+            for flag, given in (("--resume", a.resume), ("--overwrite", a.overwrite)) if given]
 
 
 def _bifurcation_cross(a) -> list[str]:
@@ -146,25 +158,40 @@ def run_bifurcation(args) -> int:
     source = ModelRef(args.model, tuple(sorted((args.option or {}).items())), system.backend)
     interrupted = None
     limits = run_limits(args)
+    meta = model_meta(model, args.argv, args.option) | {
+        "kind": "bifurcation diagram", "param": args.param, "range": list(args.range), "step": args.step,
+        "sweep": "fixed" if args.fixed_start else sweep, "params": system.params, "settings": settings.as_dict(),
+        "sweep_settings": settings_dict(ss), "classify": settings_dict(cs), "section": "forcing phase 0 (t = k T)"}
+    partial, earlier = open_partial(args, system, model, meta, settings=settings, ss=ss, cs=cs) \
+        if args.fixed_start else (None, [])
+    resumed = {} if partial is None else {"earlier": earlier,
+                                          "on_point": point_writer(partial, args.param, system.state_names)}
     try:
         with limited(limits):
             table = bifurcation_diagram(system, param=args.param, start=args.range[0], stop=args.range[1],
                                         step=args.step, sweep=sweep, y0=args.y0, settings=settings, ss=ss, cs=cs,
-                                        fixed_start=args.fixed_start, executor=executor, source=source)
+                                        fixed_start=args.fixed_start, executor=executor, source=source, **resumed)
     except (Interrupted, WorkerError) as err:   # the points done are saved
         interrupted, table = err, err.partial
+    except BaseException:
+        if partial is not None:
+            partial.close()
+        raise
+    if partial is not None and interrupted is not None:
+        partial.close()   # kept for --resume
     with DeferredSignals() as deferred:
         _summarise_sweep(table)
-        meta = model_meta(model, args.argv, args.option) | {
-            "kind": "bifurcation diagram", "param": args.param, "range": list(args.range), "step": args.step,
-            "sweep": "fixed" if args.fixed_start else sweep, "params": system.params, "settings": settings.as_dict(),
-            "sweep_settings": settings_dict(ss), "classify": settings_dict(cs),
-            "section": "forcing phase 0 (t = k T)", "complete": interrupted is None} | stop_meta(limits)
-        written = _save_sweep(table, args, meta, coordinate, model.title) if table.points else []
+        meta |= {"complete": interrupted is None} | stop_meta(limits)
+        written = _save_sweep(table, args, meta, coordinate, model.title,
+                              partial=partial if interrupted is None else None) if table.points else []
+    if partial is not None and interrupted is not None:
+        say(f"{partial.path} keeps the points done; continue with the same command and --resume", err=True)
     return _finish(interrupted, written, f"{len(table.points)} points", deferred, limits=limits)
 
 
-def _save_sweep(table, args, meta, coordinate, title) -> list:
+def _save_sweep(table, args, meta, coordinate, title, *, partial=None) -> list:
+    """Write ``--out`` (through the partial table's :meth:`~gearsym.io.partial.PartialTable.finish` when there is
+    one, which then removes it) and ``--plot``."""
     from gearsym.io.export import write_result
 
     def figure() -> list:
@@ -174,7 +201,9 @@ def _save_sweep(table, args, meta, coordinate, title) -> list:
                                  ylim=None if args.ylim is None else tuple(sorted(args.ylim)))]
 
     writers = []
-    if args.out is not None:
+    if partial is not None:
+        writers.append(lambda: partial.finish(list(table.iter_rows()), meta))
+    elif args.out is not None:
         writers.append(lambda: write_result(args.out, table.columns(), table.iter_rows(), meta))
     if args.plot is not None:
         writers.append(figure)

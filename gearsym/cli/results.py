@@ -110,3 +110,47 @@ def stopped(limits, what: str, where: str) -> int:
 
     say(f"gearsym: stopped: {limits.reason}; {what}; {where}", err=True)
     return LimitReached.exit_code
+
+
+# --- partial tables (--resume, --overwrite) ---------------------------------------------------------
+
+def partial_outputs(args) -> list:
+    """The partial table and its sidecar beside ``--out`` (part of the plan of outputs: no clash with --plot)."""
+    from gearsym.io import paths
+    from gearsym.io.partial import partial_path
+    from gearsym.io.tables import sidecar_path
+
+    if args.out is None:
+        return []
+    partial = partial_path(args.out)
+    return [paths.Output("--out", partial, "its partial table"),
+            paths.Output("--out", sidecar_path(partial), "its partial sidecar")]
+
+
+def resume_problems(args) -> list[str]:
+    """The problems of ``--resume`` and ``--overwrite`` with ``--out``: each needs ``--out``, not both at once, the
+    partial table's paths must be usable, and a partial table that a run without ``--resume`` would replace is
+    refused unless ``--overwrite``."""
+    import os
+
+    from gearsym.io import paths
+    from gearsym.io.partial import partial_path
+    from gearsym.io.tables import sidecar_path
+
+    problems = []
+    if args.resume and args.out is None:
+        problems.append("--resume needs --out (the table to resume)")
+    if args.overwrite and args.out is None:
+        problems.append("--overwrite needs --out (the partial table to replace)")
+    if args.resume and args.overwrite:
+        problems.append("give --resume (continue the partial table) or --overwrite (discard it), not both")
+    if args.out is None:
+        return problems
+    partial = partial_path(args.out)
+    problems += [f"--out: its partial table '{partial}' {p}" for p in paths.file_problems(partial, suffixes=paths.CSV)]
+    side = sidecar_path(partial)
+    problems += [f"--out: its partial sidecar '{side}' {p}" for p in paths.file_problems(side, suffixes=paths.JSON)]
+    if not (args.resume or args.overwrite) and os.path.lexists(partial):
+        problems.append(f"--out: '{partial}' holds the points of an unfinished run of this table; continue it with "
+                        "--resume, or discard it and start afresh with --overwrite")
+    return problems

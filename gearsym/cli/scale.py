@@ -15,57 +15,18 @@ removed.
 from __future__ import annotations
 
 import math
-import os
 from collections import Counter
 from pathlib import Path
 
 from gearsym.analysis.progress import ProgressLine as _Progress
 from gearsym.cli import options as o
 from gearsym.cli import validate as v
-from gearsym.io import paths
+from gearsym.cli.results import partial_outputs, resume_problems
 from gearsym.io.terminal import say
 
 MAX_GRID = 1_000_000
 """Points of a map."""
 MAX_SPAN_STEPS = 2**31 - 1
-
-
-def _partial_outputs(args) -> list[paths.Output]:
-    """The partial table and its sidecar beside ``--out`` (part of the plan of outputs: no clash with --plot)."""
-    from gearsym.io.partial import partial_path
-    from gearsym.io.tables import sidecar_path
-
-    if args.out is None:
-        return []
-    partial = partial_path(args.out)
-    return [paths.Output("--out", partial, "its partial table"),
-            paths.Output("--out", sidecar_path(partial), "its partial sidecar")]
-
-
-def _partial_paths(out: Path | None) -> list[str]:
-    from gearsym.io.partial import partial_path
-    from gearsym.io.tables import sidecar_path
-
-    if out is None:
-        return []
-    partial = partial_path(out)
-    problems = [f"--out: its partial table '{partial}' {p}" for p in paths.file_problems(partial, suffixes=paths.CSV)]
-    side = sidecar_path(partial)
-    problems += [f"--out: its partial sidecar '{side}' {p}" for p in paths.file_problems(side, suffixes=paths.JSON)]
-    return problems
-
-
-def _replacing(args) -> list[str]:
-    """A partial table that a run without ``--resume`` would replace: refused unless ``--overwrite``."""
-    from gearsym.io.partial import partial_path
-
-    if args.out is None or args.resume or args.overwrite:
-        return []
-    partial = partial_path(args.out)
-    if not os.path.lexists(partial):
-        return []
-    return [f"--out: '{partial}' holds the points of an unfinished run of this table; continue it with "
-            "--resume, or discard it and start afresh with --overwrite"]
 
 
 def _cross(args) -> list[str]:
@@ -81,15 +42,9 @@ def _cross(args) -> list[str]:
     for option, periods in (("--transient", o.resolved(args, "transient")), ("--record", record)):
         if periods * args.steps > MAX_SPAN_STEPS:
             problems.append(f"{option} * --steps = {periods * args.steps} RK4 steps in one run, more than {MAX_SPAN_STEPS}")
-    if args.resume and args.out is None:
-        problems.append("--resume needs --out (the table to resume)")
-    if args.overwrite and args.out is None:
-        problems.append("--overwrite needs --out (the partial table to replace)")
-    if args.resume and args.overwrite:
-        problems.append("give --resume (continue the partial table) or --overwrite (discard it), not both")
     if args.scheduler is not None and args.workers != 1:
         problems.append("give --workers (local processes) or --scheduler (a Dask cluster), not both")
-    return problems + _partial_paths(args.out) + _replacing(args)
+    return problems + resume_problems(args)
 
 
 def add_map(sub) -> None:
@@ -102,7 +57,7 @@ def add_map(sub) -> None:
           o.PLOT, o.RESUME, o.OVERWRITE, o.MAX_POINTS, o.TIME_LIMIT, o.QUIET)
     v.cross(p, o.format_agrees, needs=("out", "format"))
     v.cross(p, lambda a: v.swept(a, {a.x[0]: "--x", a.y[0]: "--y"}), needs=("set", "x", "y"))
-    v.plan(p, _partial_outputs, needs=("out",))
+    v.plan(p, partial_outputs, needs=("out",))
     v.cross(p, _cross, needs=("x", "y", "steps", "transient", "record", "max_period", "workers", "out"))
     p.set_defaults(run=run_map)
 

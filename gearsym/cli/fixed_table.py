@@ -1,0 +1,165 @@
+"""``gearsym bifurcation --fixed-start --out X.csv``: the partial table of its points, and ``--resume``.
+
+Every point starts from the same state, so the points of an unfinished run
+are as good as new ones. As each point finishes, its rows (one per
+stroboscopic sample, as in the final table) go to ``X.partial.csv``
+(:mod:`gearsym.io.partial`: one ``write`` per row, each with its digest), so
+a run that is killed, however hard, keeps them. ``--resume`` reads them back
+and computes only the missing points. Every row must pass its digest and
+:class:`FixedRows`, and every point must be whole: its samples numbered
+``0 .. record - 1`` in order, all with the same label, period, exponents and
+reason, with ``lambda1_per_period`` equal to ``lambda1`` times the forcing
+period at its value (or, for a point that failed, one row without samples).
+A row or a point that fails is said, and its point is computed again. The
+complete table is then written in the order of the values, as a run that was
+never stopped writes it, and the partial files are removed.
+"""
+
+from __future__ import annotations
+
+import math
+
+from gearsym.io.terminal import say
+
+
+class FixedRows:
+    """The check of each row read back from a fixed-start diagram's partial table, and the points they make.
+
+    Parameters
+    ----------
+    system : System
+        The system the command sweeps (its ``--set`` values applied).
+    param : str
+    values : array_like
+        The swept values (:func:`gearsym.analysis.sweep.parameter_values`).
+    record, max_period : int
+        The samples a point keeps and the longest period a label may name.
+    """
+
+    def __init__(self, system, param: str, values, *, record: int, max_period: int):
+        self.system, self.param, self.record, self.max_period = system, param, record, max_period
+        self.values = {repr(float(v)): float(v) for v in values}
+        self.n = system.n_state
+        self.rows: dict[float, list[list[str]]] = {}
+
+    def __call__(self, row: dict[str, str]) -> str | None:
+        from gearsym.analysis.classify import label_period
+
+        cells = list(row.values())
+        if len(cells) != 3 + self.n + 6 or cells[0] != "fixed":
+            return "is not a row of a fixed-start diagram"
+        value = self.values.get(cells[1])
+        if value is None:
+            return f"has {self.param} = {cells[1][:40]}, not a value of this range"
+        sample, states, (label, period, lam, lam_per_period, lam_error, _) = \
+            cells[2], cells[3:3 + self.n], cells[3 + self.n:]
+        if sample != "" and not (sample.isascii() and sample.isdigit() and int(sample) < self.record):
+            return f"has sample '{sample[:40]}', not one of 0 to {self.record - 1}"
+        try:
+            numbers = [float(x) for x in (*states, lam, lam_per_period, lam_error)]
+        except ValueError:
+            return "has a value that is not a number"
+        if (sample == "") != all(math.isnan(x) for x in numbers[:self.n]) or not all(
+                math.isfinite(x) for x in numbers[:self.n]) and sample != "":
+            return "has states that do not fit its sample"
+        if label_period(label, max_period=self.max_period) is None:
+            return f"has '{label[:40]}', not a motion label"
+        if period != str(label_period(label, max_period=self.max_period)):
+            return f"has period '{period[:40]}', which is not the period of '{label}'"
+        self.rows.setdefault(value, []).append(cells)
+        return None
+
+    def points(self) -> list:
+        """The whole points of the rows that passed, in the order of the file; each other point is said (one line)
+        and left to be computed again."""
+        out = []
+        for value, rows in self.rows.items():
+            point, why = self._point(value, rows)
+            if why is None:
+                out.append(point)
+            else:
+                say(f"the partial table's point at {self.param} = {value!r} {why}; it is computed again", err=True)
+        return out
+
+    def _point(self, value: float, rows: list[list[str]]):
+        import numpy as np
+
+        from gearsym.analysis.classify import Motion
+        from gearsym.analysis.sweep import SweepPoint
+        from gearsym.errors import GearsymError
+
+        n = self.n
+        tails = {tuple(r[3 + n:]) for r in rows}
+        if len(tails) != 1:
+            return None, "has rows with different labels, periods, exponents or reasons"
+        label, period, lam, lam_per_period, lam_error, reason = next(iter(tails))
+        failed = rows[0][2] == ""
+        if failed and len(rows) != 1:
+            return None, "has more than one row without samples"
+        if not failed and [r[2] for r in rows] != [str(k) for k in range(self.record)]:
+            return None, f"has samples {', '.join(r[2] for r in rows[:6])[:80]}, not 0 to {self.record - 1} in order"
+        try:
+            T = self.system.with_params(**{self.param: value}).forcing_period
+        except GearsymError:
+            T = None
+        T = math.nan if T is None else T
+        lam_value = float(lam)
+        if repr(lam_value * T) != repr(float(lam_per_period)):
+            return None, "has a lambda1_per_period that is not lambda1 times the forcing period"
+        samples = np.empty((0, n)) if failed else np.array([[float(x) for x in r[3:3 + n]] for r in rows])
+        motion = Motion(label, int(period), reason)
+        return SweepPoint("fixed", value, motion, samples, lam_value, float(lam_error), T,
+                          np.full(n, math.nan)), None
+
+
+
+def open_partial(args, system, model, meta: dict, *, settings, ss, cs):
+    """The partial table of ``--out`` in fixed-start mode, opened for appending, and the points of an earlier run
+    that ``--resume`` keeps; ``(None, [])`` without ``--out``.
+
+    Raises
+    ------
+    ResumeError
+        The partial table is another run's, or not what gearsym writes (:meth:`PartialTable.resume`).
+    """
+    from gearsym.analysis.sweep import SweepTable, parameter_values
+    from gearsym.cli.results import settings_dict
+    from gearsym.io.partial import PartialTable
+
+    if args.out is None:
+        return None, []
+    values = parameter_values(args.range[0], args.range[1], args.step)
+    definition = {"model": model.name, "hash": model.model_hash, "options": model.options, "params": system.params,
+                  "param": args.param, "range": list(args.range), "step": args.step,
+                  "y0": None if args.y0 is None else [float(v) for v in args.y0], "settings": settings.as_dict(),
+                  "sweep_settings": {k: v for k, v in settings_dict(ss).items() if k != "progress"},
+                  "classify": settings_dict(cs)}
+    table = PartialTable(args.out, SweepTable(args.param, (), system.state_names).columns(), definition)
+    earlier: list = []
+    found = None
+    if args.resume:
+        check = FixedRows(system, args.param, values, record=ss.record, max_period=cs.max_period)
+        found = table.resume(max_rows=2 * len(values) * ss.record, check=check)   # room for points done twice
+        if found is None:
+            say(f"no partial table {table.path}; computing every point", err=True)
+        else:
+            notice = found.notice(table.path)
+            if notice is not None:
+                say(notice, err=True)
+            earlier = check.points()
+            say(f"resuming {table.path}: {len(earlier)} of {len(values)} points already done", err=True)
+    table.start(meta, keep=found is not None, overwrite=args.overwrite)
+    return table, earlier
+
+
+def point_writer(table, param: str, state_names):
+    """``on_point`` of :func:`~gearsym.analysis.sweep.bifurcation_diagram`: a finished point's rows, appended."""
+    from gearsym.analysis.sweep import SweepTable
+
+    def write(point) -> None:
+        for row in SweepTable(param, (point,), tuple(state_names)).iter_rows():
+            table.append(row)
+    return write
+
+
+__all__ = ["FixedRows", "open_partial", "point_writer"]
