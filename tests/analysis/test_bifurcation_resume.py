@@ -138,3 +138,25 @@ def test_the_rows_of_every_kind_of_point_make_the_same_point_again():
     assert [p.value for p in lacking.points()] == [0.7]   # 0.6 lacks its sample 2
     wrong = dict(zip(table.columns(), text[0])) | {"omega": "0.65"}
     assert FixedRows(system, "omega", [0.6], record=4, max_period=4)(wrong).startswith("has omega = 0.65")
+
+
+def test_earlier_points_are_for_fixed_start_and_must_be_values_of_the_range():
+    from gearsym.analysis.sweep import SweepSettings, bifurcation_diagram
+    from gearsym.errors import SettingsError
+
+    system = load_system(GATE)
+    quick = SweepSettings(transient=20, record=4, lyapunov_periods=0, settle=0)
+    first = bifurcation_diagram(system, start=0.5, stop=0.7, step=0.1, ss=quick, fixed_start=True)
+    again = bifurcation_diagram(system, start=0.5, stop=0.7, step=0.1, ss=quick, fixed_start=True,
+                                earlier=first.points[1:2])
+    assert [[cell(v) for v in r] for r in again.iter_rows()] == [[cell(v) for v in r] for r in first.iter_rows()]
+    assert again.points[1] is first.points[1]   # kept, not computed again
+    with pytest.raises(SettingsError, match="earlier and on_point are for fixed-start mode"):
+        bifurcation_diagram(system, start=0.5, stop=0.7, step=0.1, ss=quick, earlier=first.points[:1])
+    moved = SweepPoint("fixed", 0.55, *[getattr(first.points[0], f) for f in
+                                        ("motion", "samples", "lambda1", "lambda1_error", "period", "final_state")])
+    with pytest.raises(SettingsError, match="an earlier point is not a fixed-start point of this range"):
+        bifurcation_diagram(system, start=0.5, stop=0.7, step=0.1, ss=quick, fixed_start=True, earlier=[moved])
+    with pytest.raises(SettingsError, match="two earlier points at 0.5"):
+        bifurcation_diagram(system, start=0.5, stop=0.7, step=0.1, ss=quick, fixed_start=True,
+                            earlier=first.points[:1] * 2)
