@@ -181,7 +181,6 @@ def add_periodic(sub) -> None:
 def run_periodic(args) -> int:
     from gearsym.analysis.shooting import shoot
     from gearsym.engine.integrate import Settings
-    from gearsym.io.tables import dumps
     from gearsym.build import open_model
 
     from gearsym.analysis.gear_quantities import frequency_hz, orbit_quantities, summary_in_units
@@ -201,6 +200,8 @@ def run_periodic(args) -> int:
         if "omega" in system.params:
             data["physical"]["omega_hz"] = frequency_hz(system.params["omega"], scales)
     if args.json:
+        from gearsym.io.tables import dumps
+
         say(dumps(data))
     else:
         q = system.period_multiple or 1

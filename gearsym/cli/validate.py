@@ -32,7 +32,6 @@ from typing import Any
 from gearsym.errors import GearsymError, ParameterError, UsageError
 from gearsym.io import paths
 from gearsym.io.plain import plain_number, plain_whole
-from gearsym.io.tables import sidecar_path
 
 MAX_STEPS = 2**24  # RK4 steps per orbit; the engine's Settings bound, well inside a C int
 MIN_STEPS = 16     # RK4 steps per forcing period, the engine's Settings bound
@@ -348,6 +347,8 @@ def output_file(suffixes: Sequence[str], *, sidecar: bool = False) -> Rule:
             raise Invalid(f"{_shown(raw)}: ends with '/', so it names a folder; a file is written here")
         problems = [f"{_shown(raw)}: {p}" for p in paths.file_problems(path, suffixes=suffixes)]
         if sidecar and not problems:
+            from gearsym.io.tables import sidecar_path   # here: a command without an output never needs the tables
+
             side = sidecar_path(path)
             problems += [f"{_shown(raw)}: its sidecar {_shown(side)} {p}" for p in paths.file_problems(side, suffixes=paths.JSON)]
         if problems:
@@ -355,6 +356,8 @@ def output_file(suffixes: Sequence[str], *, sidecar: bool = False) -> Rule:
         return path
 
     def outputs(label: str, path: Path) -> list[paths.Output]:
+        from gearsym.io.tables import sidecar_path
+
         return [paths.Output(label, path)] + ([paths.Output(label, sidecar_path(path), "its sidecar")]
                                               if sidecar else [])
     rule.outputs = outputs
