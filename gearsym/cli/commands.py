@@ -1,4 +1,5 @@
-"""Sub-commands. Each ``add_*`` registers one and points it at a ``run_*``.
+"""Sub-commands. Each ``add_*`` registers one and points it at a ``run_*``
+(:data:`gearsym.cli.main.COMMANDS` names the module and function of each).
 
 Every option that several commands take is declared once, in
 :mod:`gearsym.cli.options`; the others beside their command. Every number,
@@ -16,11 +17,6 @@ from pathlib import Path
 from gearsym.abi import HEADER_NAME
 from gearsym.cli import options as o
 from gearsym.cli import validate as v
-from gearsym.cli.chaos import add_chaos
-from gearsym.cli.doctor import add_doctor
-from gearsym.cli.charts import add_charts
-from gearsym.cli.reproduce import add_reproduce
-from gearsym.cli.scale import add_map
 from gearsym.io import paths
 from gearsym.io.terminal import say
 
@@ -185,7 +181,6 @@ def add_periodic(sub) -> None:
 def run_periodic(args) -> int:
     from gearsym.analysis.shooting import shoot
     from gearsym.engine.integrate import Settings
-    from gearsym.io.tables import dumps
     from gearsym.build import open_model
 
     from gearsym.analysis.gear_quantities import orbit_quantities, physical_frequency, summary_in_units
@@ -212,6 +207,8 @@ def run_periodic(args) -> int:
         data["physical"] = {"scales": scales, "period_s": orbit.period * scales["time"]} | physical_frequency(
             system, scales)
     if args.json:
+        from gearsym.io.tables import dumps
+
         say(dumps(data))
     else:
         q = system.period_multiple or 1
@@ -426,6 +423,3 @@ def _demo(args, out: Path, model) -> int:
         raise KeyboardInterrupt
     return 3 if problems else 0
 
-
-REGISTRY = (add_models, add_derive, add_generate, add_periodic, add_resonance, add_map, add_demo, add_doc, add_chaos,
-            add_charts, add_reproduce, add_doctor)
