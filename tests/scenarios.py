@@ -7,6 +7,7 @@ Many tests use these. Values come from the source papers (via
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 from collections.abc import Callable
 import signal
 from contextlib import contextmanager
@@ -729,3 +730,22 @@ def pair_train_newton_euler(data: dict, model: DerivedModel) -> NewtonEuler:
 
     inertia = {n: _value(e["J"]) for n, e in data["inertias"].items()}
     return NewtonEuler(inertia, elements, external, rows)
+
+
+def planetary_geometry(block):
+    """A planetary block's teeth, base radii, the planets' centre distance and the pressure angle."""
+    zs, zr, zp = block["teeth"]["sun"], block["teeth"]["ring"], block["teeth"]["planet"]
+    m, alpha = block["module"], math.radians(block["pressure_angle"])
+    r = {"sun": 0.5 * m * zs * math.cos(alpha), "ring": 0.5 * m * zr * math.cos(alpha),
+         "planet": 0.5 * m * zp * math.cos(alpha)}
+    rc = 0.5 * m * (zs + zp)        # the planets' centre distance, at the generating pressure angle
+    return (zs, zr, zp), r, rc, alpha
+
+
+def parker_lin_lags(block):
+    """Parker & Lin (2004): gamma_sn = frac(Z_s psi_n/2pi), gamma_rn = frac(gamma_rs - Z_r psi_n/2pi)."""
+    (zs, zr, _), _, _, _ = planetary_geometry(block)
+    n = block["planets"]
+    psi = [Fraction(360 * j, n) for j in range(n)]
+    gamma_rs = Fraction(str(block.get("ring_phase", 0.0)))
+    return ([(zs * p / 360) % 1 for p in psi], [(gamma_rs - zr * p / 360) % 1 for p in psi])

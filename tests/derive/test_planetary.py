@@ -29,27 +29,10 @@ import sympy as sp
 from gearsym.derive.blocks import substitute_laws
 from gearsym.derive.pipeline import derive
 from gearsym.models import resolve
-from tests.scenarios import NEMesh, NewtonEuler, newton_euler_check
+from tests.scenarios import NEMesh, NewtonEuler, newton_euler_check, parker_lin_lags
+from tests.scenarios import planetary_geometry as geometry
 
 BUILTIN = tomllib.loads(resolve("planetary").read_text())
-
-
-def geometry(block):
-    zs, zr, zp = block["teeth"]["sun"], block["teeth"]["ring"], block["teeth"]["planet"]
-    m, alpha = block["module"], math.radians(block["pressure_angle"])
-    r = {"sun": 0.5 * m * zs * math.cos(alpha), "ring": 0.5 * m * zr * math.cos(alpha),
-         "planet": 0.5 * m * zp * math.cos(alpha)}
-    rc = 0.5 * m * (zs + zp)        # the planets' centre distance, at the generating pressure angle
-    return (zs, zr, zp), r, rc, alpha
-
-
-def parker_lin_lags(block):
-    """Parker & Lin (2004): gamma_sn = frac(Z_s psi_n/2pi), gamma_rn = frac(gamma_rs - Z_r psi_n/2pi)."""
-    (zs, zr, _), _, _, _ = geometry(block)
-    n = block["planets"]
-    psi = [Fraction(360 * j, n) for j in range(n)]
-    gamma_rs = Fraction(str(block.get("ring_phase", 0.0)))
-    return ([(zs * p / 360) % 1 for p in psi], [(gamma_rs - zr * p / 360) % 1 for p in psi])
 
 
 def planetary_newton_euler(data, lags=None) -> NewtonEuler:
