@@ -34,11 +34,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from numbers import Real
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
 from gearsym.analysis.basins import BasinSettings, settle
+from gearsym.analysis.chart_regimes import outcome_regimes, regime_text
 from gearsym.analysis.classify import ClassifySettings
 from gearsym.analysis.lyapunov import start_state
 from gearsym.analysis.continuation import ContinuationSettings, resonance_curve
@@ -55,10 +56,12 @@ MAX_RESOLUTION = 2000
 CHART_LOCUS = LocusSettings(max_points=300)
 """The chart's locus settings: fewer points than a single locus run, so that a locus that cannot get past a
 corner of a non-smooth system stops early."""
-ALIASES = {"fold": "fold", "pd": "period-doubling", "ns": "neimark-sacker",
+ALIASES = {"fold": "fold", "pd": "period-doubling", "ns": "neimark-sacker", "grazing": "grazing",
            "period-doubling": "period-doubling", "neimark-sacker": "neimark-sacker"}
 """Short and long names of the locus kinds."""
-SHORT = {"fold": "fold", "period-doubling": "pd", "neimark-sacker": "ns"}
+SHORT = {"fold": "fold", "period-doubling": "pd", "neimark-sacker": "ns", "grazing": "grazing"}
+KIND_NAMES = "fold, pd, ns, grazing"
+"""The locus kinds a chart draws, as a message lists them."""
 
 
 @dataclass(frozen=True)
@@ -86,6 +89,10 @@ class ChartSettings:
         Forcing periods (at most) that a region's start with neither a period nor
         chaos is integrated further (default 10000, as for a bifurcation diagram:
         trains with soft shafts have slow shaft modes that 500 periods do not settle).
+    regimes : bool
+        Label each region by the impact regime of every mesh as well
+        (:mod:`gearsym.analysis.chart_regimes`; default False): a gear train's
+        impact-regime chart.
     """
 
     seeds: int = 3
@@ -98,6 +105,7 @@ class ChartSettings:
     record: int = 32
     lyapunov_periods: int = 500
     settle: int = 10000
+    regimes: bool = False
 
     def __post_init__(self) -> None:
         problems: list[str] = []
@@ -106,6 +114,8 @@ class ChartSettings:
             "same_tol": ("positive", 1.0), "multiplier_tol": ("positive", 1.0), "transient": ("whole", 0, 10**8),
             "record": ("whole", 2, 10**6), "lyapunov_periods": ("whole", 0, 10**8),
             "settle": ("whole", 0, 10**8)})
+        if self.regimes is not True and self.regimes is not False:
+            problems.append(f"regimes must be True or False, not {self.regimes!r}")
         try:
             ContinuationSettings(subharmonics=self.subharmonics)
         except SettingsError as err:
@@ -123,7 +133,10 @@ class ChartSettings:
 
 @dataclass(frozen=True)
 class Seed:
-    """A bifurcation point of a seeding resonance curve and what became of it (``note``)."""
+    """A bifurcation (or grazing) point of a seeding resonance curve and what became of it (``note``).
+
+    ``surface`` is the switching surface a grazing seed touches (empty for the other kinds).
+    """
 
     kind: str
     multiple: int
@@ -132,6 +145,7 @@ class Seed:
     state: np.ndarray = field(repr=False)
     locus: int | None = None
     note: str = ""
+    surface: str = ""
 
 
 @dataclass(frozen=True)
@@ -143,6 +157,8 @@ class ChartLocus:
     multiple: int
     points: tuple[LocusPoint, ...] = field(repr=False)
     ends: tuple[str, str] = ("", "")
+    surface: str = ""
+    """The switching surface of a grazing locus (empty for the other kinds)."""
 
     @property
     def xy(self) -> np.ndarray:
@@ -154,8 +170,13 @@ class ChartLocus:
         return tuple(p for p in self.points if p.label)
 
     @property
+    def label(self) -> str:
+        """The kind as tables and summaries write it: ``grazing <surface>`` for a grazing locus."""
+        return f"grazing {self.surface}" if self.surface else self.kind
+
+    @property
     def name(self) -> str:
-        return f"{self.kind} ({self.multiple}T)"
+        return f"{self.label} ({self.multiple}T)"
 
 
 @dataclass(frozen=True)
@@ -170,6 +191,9 @@ class Region:
     reason: str
     cells: int
     stable: bool | None = None
+    regimes: tuple[str, ...] = ()
+    """The impact regime of each mesh (``System.mesh_names``) of the motion found there, when the chart was asked
+    for them (:attr:`ChartSettings.regimes`); empty otherwise or where the motion has none (a divergent start)."""
 
 
 @dataclass(frozen=True)
@@ -198,7 +222,7 @@ class Chart:
         return ["locus", "kind", "multiple", "point", *names, "codim2"]
 
     def rows(self) -> list[list]:
-        return [[L.id, L.kind, L.multiple, k, p.x, p.y, p.label] for L in self.loci for k, p in enumerate(L.points)]
+        return [[L.id, L.label, L.multiple, k, p.x, p.y, p.label] for L in self.loci for k, p in enumerate(L.points)]
 
     def to_frame(self):
         """The loci's points as a pandas DataFrame, one row per point (:meth:`columns`; the regions are in
@@ -237,11 +261,12 @@ class Chart:
         return {"x": {"param": self.x[0], "start": self.x[1], "stop": self.x[2]},
                 "y": {"param": self.y[0], "start": self.y[1], "stop": self.y[2]}, "complete": self.complete,
                 "loci": [{"id": L.id, "kind": L.kind, "multiple": L.multiple, "points": len(L.points),
-                          "ends": list(L.ends)} for L in self.loci],
+                          "ends": list(L.ends)} | ({"surface": L.surface} if L.surface else {}) for L in self.loci],
                 "regions": [{"id": r.id, self.x[0]: r.x, self.y[0]: r.y, "label": r.label, "period": r.period,
-                             "stable": r.stable, "cells": r.cells, "reason": r.reason} for r in self.regions],
+                             "stable": r.stable, "cells": r.cells, "reason": r.reason}
+                            | ({"regimes": list(r.regimes)} if r.regimes else {}) for r in self.regions],
                 "seeds": [{"kind": s.kind, "multiple": s.multiple, self.x[0]: s.x, self.y[0]: s.y, "locus": s.locus,
-                           "note": s.note} for s in self.seeds]}
+                           "note": s.note} | ({"surface": s.surface} if s.surface else {}) for s in self.seeds]}
 
 
 def kinds_of(names: Sequence[str]) -> tuple[str, ...]:
@@ -254,9 +279,9 @@ def kinds_of(names: Sequence[str]) -> tuple[str, ...]:
     """
     unknown = [n for n in names if n not in ALIASES]
     if unknown:
-        raise SettingsError([f"{n!r} is not a locus kind (fold, pd, ns)" for n in unknown])
+        raise SettingsError([f"{n!r} is not a locus kind ({KIND_NAMES})" for n in unknown])
     if not names:
-        raise SettingsError("at least one locus kind is needed (fold, pd, ns)")
+        raise SettingsError(f"at least one locus kind is needed ({KIND_NAMES})")
     wanted = {ALIASES[n] for n in names}
     return tuple(k for k in KINDS if k in wanted)
 
@@ -285,7 +310,7 @@ def _shows(kind: str, multipliers: np.ndarray, tol: float) -> bool:
 def _seeds_of(system: System, xname: str, lo: float, hi: float, yname: str, yv: float, kinds, cs: ChartSettings,
               settings: Settings) -> list[Seed]:
     at = system.with_params(**{yname: yv})
-    cont = ContinuationSettings(subharmonics=cs.subharmonics)
+    cont = ContinuationSettings(subharmonics=cs.subharmonics, grazing="grazing" in kinds)
     try:
         branches = resonance_curve(at, param=xname, start=lo, stop=hi, settings=settings, cont=cont)
     except Interrupted:
@@ -297,15 +322,17 @@ def _seeds_of(system: System, xname: str, lo: float, hi: float, yname: str, yv: 
         for p in br.points:
             if p.label in kinds and _shows(p.label, p.multipliers, cs.multiplier_tol):
                 seeds.append(Seed(p.label, br.multiple, p.value, yv, p.state))
+            elif p.label.startswith("grazing ") and "grazing" in kinds:   # "grazing <surface>"
+                seeds.append(Seed("grazing", br.multiple, p.value, yv, p.state, surface=p.label.split(" ", 1)[1]))
     return seeds
 
 
 def _corrected(system: System, kind: str, multiple: int, names: tuple[str, str], start: tuple[float, float],
-               state, settings: Settings) -> float | None:
+               state, settings: Settings, surface: str = "") -> float | None:
     """The ``x`` of the locus point corrected from ``start`` at its ``y``, or ``None`` when the correction fails."""
     try:
         P = locus_point(system, kind=kind, x=names[0], y=names[1], start=start, state=state, multiple=multiple,
-                        settings=settings)
+                        settings=settings, surface=surface or None)
     except Interrupted:
         raise
     except GearsymError:
@@ -316,7 +343,7 @@ def _corrected(system: System, kind: str, multiple: int, names: tuple[str, str],
 def _corrected_x(system: System, seed: Seed, names: tuple[str, str], settings: Settings) -> float:
     """The seed's ``x`` corrected onto its own locus at its ``y`` (a resonance curve locates a bifurcation
     less tightly than the locus equations do); the seed's own ``x`` when the correction fails."""
-    x = _corrected(system, seed.kind, seed.multiple, names, (seed.x, seed.y), seed.state, settings)
+    x = _corrected(system, seed.kind, seed.multiple, names, (seed.x, seed.y), seed.state, settings, seed.surface)
     return x if x is not None and abs(x - seed.x) <= 0.01 * (1 + abs(seed.x)) else seed.x
 
 
@@ -324,7 +351,7 @@ def _on(system: System, L: ChartLocus, names: tuple[str, str], seed: Seed, setti
         seed_x: float | None = None) -> bool:
     """Whether ``seed`` lies on ``L``: the locus read at the seed's ``y``, each crossing corrected onto it and
     compared with ``seed_x`` (the seed corrected onto its own locus; ``seed.x`` if not given)."""
-    if L.kind != seed.kind or L.multiple != seed.multiple:
+    if L.kind != seed.kind or L.multiple != seed.multiple or L.surface != seed.surface:
         return False
     sx = seed.x if seed_x is None else seed_x
     for a, b in zip(L.points, L.points[1:]):
@@ -335,7 +362,7 @@ def _on(system: System, L: ChartLocus, names: tuple[str, str], seed: Seed, setti
         if abs(guess - sx) > 0.05 * (1 + abs(sx)):
             continue
         x = _corrected(system, L.kind, L.multiple, names, (guess, seed.y), a.state + w * (b.state - a.state),
-                       settings)
+                       settings, L.surface)
         if x is not None and abs(x - sx) <= tol * (1 + abs(sx)):
             return True
     return False
@@ -348,14 +375,14 @@ def _duplicate(system: System, traced: Sequence[ChartLocus], seed: Seed, points:
     if len(points) < 3:
         return None
     mid = points[len(points) // 2]
-    probe = Seed(seed.kind, seed.multiple, float(mid.x), float(mid.y), mid.state)
+    probe = Seed(seed.kind, seed.multiple, float(mid.x), float(mid.y), mid.state, surface=seed.surface)
     return next((L for L in traced if _on(system, L, names, probe, settings, tol)), None)
 
 
 def _trace(system: System, seed: Seed, xname: str, yname: str, box, settings: Settings,
            ls: LocusSettings) -> tuple[list[LocusPoint], tuple[str, str]]:
     kwargs = dict(kind=seed.kind, x=xname, y=yname, start=(seed.x, seed.y), state=seed.state, multiple=seed.multiple,
-                  bounds=box, settings=settings, locus=ls)
+                  bounds=box, settings=settings, locus=ls, surface=seed.surface or None)
     down = continue_locus(system, direction=-1.0, **kwargs)
     up = continue_locus(system, direction=1.0, **kwargs)
     return down.points[::-1] + up.points[1:], (str(down.end), str(up.end))
@@ -414,9 +441,15 @@ def regions_of(loci: Sequence[ChartLocus], box, *, resolution: int, min_region: 
 
 
 def _region_task(shared: tuple, item: tuple):
-    system, xname, yname, y0, settings, bs, cs = shared
+    system, xname, yname, y0, settings, bs, cs, regimes = shared
     xv, yv = item
-    return settle(system.with_params(**{xname: xv, yname: yv}), y0, settings=settings, bs=bs, cs=cs)
+    at = system.with_params(**{xname: xv, yname: yv})
+    outcome = settle(at, y0, settings=settings, bs=bs, cs=cs)
+    return outcome, (outcome_regimes(at, outcome, settings=settings, record=bs.record) if regimes else ())
+
+
+def _seed_name(seed: Seed) -> str:
+    return f"grazing {seed.surface}" if seed.surface else seed.kind
 
 
 def stability_chart(system: System, *, x: tuple[str, float, float], y: tuple[str, float, float],
@@ -466,6 +499,8 @@ def stability_chart(system: System, *, x: tuple[str, float, float], y: tuple[str
     check_types(problems, [("settings", settings, Settings), ("chart", chart, ChartSettings),
                            ("locus", locus, LocusSettings), ("cs", cs, ClassifySettings),
                            ("executor", executor, (Executor, None))])
+    if not problems and chart.regimes:
+        system.require_meshes("impact regime chart")
     if log is not None and not callable(log):
         problems.append(f"log must be a function of one line of text, not {log!r}")
     if isinstance(loci, str):
@@ -475,7 +510,7 @@ def stability_chart(system: System, *, x: tuple[str, float, float], y: tuple[str
     except SettingsError as err:
         problems += list(err.problems)
     except TypeError:
-        problems.append(f"loci must be a sequence of locus kinds (fold, pd, ns), not {loci!r}")
+        problems.append(f"loci must be a sequence of locus kinds ({KIND_NAMES}), not {loci!r}")
     specs = []
     for spec, which in ((x, "x"), (y, "y")):
         if isinstance(spec, (str, bytes)) or not isinstance(spec, Sequence) or len(spec) != 3 or not isinstance(
@@ -517,36 +552,34 @@ def stability_chart(system: System, *, x: tuple[str, float, float], y: tuple[str
         for yv in seed_values(ylo, yhi, chart.seeds):
             found = _seeds_of(system, xname, xlo, xhi, yname, yv, kinds, chart, settings)
             say(f"resonance curve at {yname} = {yv:.6g}: {len(found)} seed(s) "
-                + ", ".join(f"{s.kind} ({s.multiple}T) at {s.x:.6g}" for s in found if s.kind != "none"))
+                + ", ".join(f"{_seed_name(s)} ({s.multiple}T) at {s.x:.6g}" for s in found if s.kind != "none"))
             for seed in found:
                 if seed.kind == "none":
                     seeds.append(seed)
                     continue
-                same = [L for L in traced if L.kind == seed.kind and L.multiple == seed.multiple]
+                same = [L for L in traced if (L.kind, L.multiple, L.surface) == (seed.kind, seed.multiple, seed.surface)]
                 sx = _corrected_x(system, seed, (xname, yname), settings) if same else seed.x
                 on = next((L for L in same if _on(system, L, (xname, yname), seed, settings, chart.same_tol, sx)),
                           None)
                 if on is not None:
-                    seeds.append(Seed(seed.kind, seed.multiple, seed.x, seed.y, seed.state, on.id,
-                                      f"on locus {on.id}, already traced"))
+                    seeds.append(replace(seed, locus=on.id, note=f"on locus {on.id}, already traced"))
                     continue
                 try:
                     points, ends = _trace(system, seed, xname, yname, box, settings, locus)
                 except Interrupted:
                     raise
                 except GearsymError as err:
-                    seeds.append(Seed(seed.kind, seed.multiple, seed.x, seed.y, seed.state, None,
-                                      f"not continued: {err}"))
-                    say(f"  {seed.kind} ({seed.multiple}T) at {xname} = {seed.x:.6g}: not continued ({err})")
+                    seeds.append(replace(seed, note=f"not continued: {err}"))
+                    say(f"  {_seed_name(seed)} ({seed.multiple}T) at {xname} = {seed.x:.6g}: not continued ({err})")
                     continue
                 same_as = _duplicate(system, traced, seed, points, (xname, yname), settings, chart.same_tol)
                 if same_as is not None:   # the continuation from this seed ran onto a locus already traced
-                    seeds.append(Seed(seed.kind, seed.multiple, seed.x, seed.y, seed.state, same_as.id,
-                                      f"continued onto locus {same_as.id}, already traced"))
+                    seeds.append(replace(seed, locus=same_as.id, note=f"continued onto locus {same_as.id}, already "
+                                                                       "traced"))
                     continue
-                L = ChartLocus(len(traced), seed.kind, seed.multiple, tuple(points), ends)
+                L = ChartLocus(len(traced), seed.kind, seed.multiple, tuple(points), ends, seed.surface)
                 traced.append(L)
-                seeds.append(Seed(seed.kind, seed.multiple, seed.x, seed.y, seed.state, L.id, f"traced as locus {L.id}"))
+                seeds.append(replace(seed, locus=L.id, note=f"traced as locus {L.id}"))
                 marks = ", ".join(f"{p.label} at ({p.x:.6g}, {p.y:.6g})" for p in L.codim2)
                 say(f"  locus {L.id}: {L.name}, {len(points)} points; ends: {ends[0]}; {ends[1]}"
                     + (f"; {marks}" if marks else ""))
@@ -554,12 +587,13 @@ def stability_chart(system: System, *, x: tuple[str, float, float], y: tuple[str
                                          min_region=chart.min_region)
         say(f"{len(samples)} region(s); labelling one start in each")
         executor = executor or Executor()
-        shared = (system, xname, yname, y0, settings, chart.basin(), cs)
+        shared = (system, xname, yname, y0, settings, chart.basin(), cs, chart.regimes)
         regions = []
         outcomes = executor.map(_region_task, [s[:2] for s in samples], shared=shared)
-        for rid, (o, (xv, yv, cells)) in enumerate(zip(outcomes, samples)):   # outcomes first: read to its end
-            regions.append(Region(rid, float(xv), float(yv), o.label, o.period, o.reason, cells, o.stable))
-            say(f"  region {rid} at {xname} = {xv:.6g}, {yname} = {yv:.6g}: {o.label}")
+        for rid, ((o, regimes), (xv, yv, cells)) in enumerate(zip(outcomes, samples)):   # outcomes first: read to its end
+            regions.append(Region(rid, float(xv), float(yv), o.label, o.period, o.reason, cells, o.stable, regimes))
+            say(f"  region {rid} at {xname} = {xv:.6g}, {yname} = {yv:.6g}: {o.label}"
+                + (f"; {regime_text(system.mesh_names, regimes)}" if regimes else ""))
     except (KeyboardInterrupt, Interrupted):
         raise Interrupted(f"interrupted: {len(traced)} loci traced", partial=partial()) from None
     return Chart((xname, float(x[1]), float(x[2])), (yname, float(y[1]), float(y[2])), tuple(traced),

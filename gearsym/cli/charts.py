@@ -57,14 +57,14 @@ def _grids(raw) -> list[tuple[str, float, float, int]]:
 
 
 def _loci(raw) -> tuple[str, ...]:
-    from gearsym.analysis.chart import ALIASES
+    from gearsym.analysis.chart import ALIASES, KIND_NAMES
 
     if isinstance(raw, tuple):
         return raw
     items = [x.strip() for x in str(raw).split(",")]
     bad = [x for x in items if x not in ALIASES]
     if bad:
-        raise v.Invalid(*[f"{v._shown(x)} is not a locus kind (fold, pd, ns)" for x in bad])
+        raise v.Invalid(*[f"{v._shown(x)} is not a locus kind ({KIND_NAMES})" for x in bad])
     return tuple(dict.fromkeys(items))
 
 
@@ -104,12 +104,15 @@ def _finish(interrupted, written, what: str, deferred, *, asked: bool, empty: st
 # --- chart -----------------------------------------------------------------------------------------
 
 def add_chart(sub) -> None:
-    p = sub.add_parser("chart", help="stability chart: fold, period-doubling and Neimark-Sacker loci in two "
-                                     "parameters, regions labelled by their motion")
+    p = sub.add_parser("chart", help="stability chart: fold, period-doubling, Neimark-Sacker and grazing loci in "
+                                     "two parameters, regions labelled by their motion (and impact regime)")
     _model_common(p)
     o.add(p, o.CHART_X, o.CHART_Y)
     v.option(p, "--loci", rule=_loci, default="fold,pd,ns",
-             help="the locus kinds drawn: fold, pd (period doubling), ns (Neimark-Sacker); default all three")
+             help="the locus kinds drawn: fold, pd (period doubling), ns (Neimark-Sacker), grazing (an orbit "
+                  "touching a switching surface: the boundaries of impact regimes); default fold,pd,ns")
+    p.add_argument("--regimes", action="store_true", help="label each region by the impact regime of every mesh as well (no-impact, "
+                                "single-sided, double-sided; a gear train's impact-regime chart)")
     v.option(p, "--seeds", rule=v.whole(1, 1000), default="3",
              help="resonance curves in the first parameter, at this many values of the second, that seed the "
                   "loci (default 3)")
@@ -137,11 +140,13 @@ def run_chart(args) -> int:
     from gearsym.engine.settings import Settings
     from gearsym.errors import Interrupted
 
-    cs = ChartSettings(seeds=args.seeds, resolution=args.resolution,
+    cs = ChartSettings(seeds=args.seeds, resolution=args.resolution, regimes=args.regimes,
                        **o.given(args, "subharmonics", "transient", "record", "settle", "lyapunov_periods"))
     system, model = _open(args, lambda system, model: [
         f"{flag} {v._shown(name)} is not a parameter of {model.name} (parameters: {', '.join(system.param_names)})"
         for flag, (name, *_) in (("--x", args.x), ("--y", args.y)) if name not in system.param_names])
+    if args.regimes:
+        system.require_meshes("impact regime chart")   # before the work
     settings = Settings(steps=args.steps)
     limits = run_limits(args)
 
@@ -160,7 +165,8 @@ def run_chart(args) -> int:
     with DeferredSignals() as deferred:
         meta = model_meta(model, args.argv, args.option) | {
             "kind": "stability chart", "params": system.params, "settings": settings.as_dict(),
-            "chart": cs.as_dict(), "loci_kinds": list(args.loci)} | chart.meta() | stop_meta(limits)
+            "chart": cs.as_dict(), "loci_kinds": list(args.loci)} | (
+            {"meshes": list(system.mesh_names)} if args.regimes else {}) | chart.meta() | stop_meta(limits)
         from gearsym.io.atomic import write_each
         from gearsym.io.export import write_result
 
@@ -170,14 +176,16 @@ def run_chart(args) -> int:
         if args.plot is not None and (chart.loci or chart.regions):
             from gearsym.plot.chart import plot_chart
 
-            writers.append(lambda: [plot_chart(chart, args.plot, title=model.title)])
+            writers.append(lambda: [plot_chart(chart, args.plot, title=model.title, meshes=system.mesh_names)])
         written = write_each(writers)
-        _summarise_chart(chart)   # after the files: a reader that closes standard output early loses nothing
+        _summarise_chart(chart, system.mesh_names)   # after the files: a reader that closes standard output early loses nothing
     return _finish(interrupted, written, f"{len(chart.loci)} loci", deferred,
                    asked=args.out is not None or args.plot is not None, empty="no locus traced", limits=limits)
 
 
-def _summarise_chart(chart) -> None:
+def _summarise_chart(chart, meshes=()) -> None:
+    from gearsym.analysis.chart_regimes import regime_text
+
     xname, yname = chart.x[0], chart.y[0]
     for L in chart.loci:
         marks = "; ".join(f"{p.label} at {xname} = {p.x:.6g}, {yname} = {p.y:.6g}" for p in L.codim2)
@@ -186,7 +194,8 @@ def _summarise_chart(chart) -> None:
     if not chart.loci:
         say("no locus in the box (no seeding resonance curve met a bifurcation of the kinds asked for)")
     for r in chart.regions:
-        say(f"region {r.id} ({r.cells} cells) at {xname} = {r.x:.6g}, {yname} = {r.y:.6g}: {r.label}")
+        say(f"region {r.id} ({r.cells} cells) at {xname} = {r.x:.6g}, {yname} = {r.y:.6g}: {r.label}"
+            + (f"; {regime_text(meshes, r.regimes)}" if r.regimes else ""))
 
 
 # --- basins ----------------------------------------------------------------------------------------

@@ -1,4 +1,10 @@
-"""Stability charts in the papers' style: loci as lines, codimension-2 points named, regions labelled."""
+"""Stability charts in the papers' style: loci as lines, codimension-2 points named, regions labelled.
+
+A grazing locus is a teal dash-dotted line (the colour of the grazing marks of
+resonance figures). In an impact-regime chart (regions with regimes) each
+region is shaded by its strongest regime over the meshes and its label says
+the regime of every mesh.
+"""
 
 from __future__ import annotations
 
@@ -14,19 +20,50 @@ from gearsym.plot.style import symbol  # noqa: E402
 
 STYLES = {"fold": dict(color="black", linestyle="-", linewidth=1.2),
           "period-doubling": dict(color="black", linestyle="--", linewidth=1.2),
-          "neimark-sacker": dict(color="black", linestyle=":", linewidth=1.5)}
-"""Line style of each locus kind: fold solid, period doubling dashed, Neimark-Sacker dotted."""
+          "neimark-sacker": dict(color="black", linestyle=":", linewidth=1.5),
+          "grazing": dict(color="teal", linestyle="-.", linewidth=1.2)}
+"""Line style of each locus kind: fold solid, period doubling dashed, Neimark-Sacker dotted, grazing teal dash-dot."""
+REGIME_SHADES = {"no-impact": "#d9ecd0", "single-sided": "#fbe3b8", "double-sided": "#f4bcbc"}
+"""The shade of a region by its strongest impact regime."""
 MARKERS = {"cusp": "^", "fold-flip": "s", "1:2 resonance": "D", "1:1 resonance": "o"}
 WIDTH = {1: 1.2, 2: 0.9, 4: 0.7}
 
 
-def plot_chart(chart, path: str | Path, *, title: str = "") -> Path:
-    """Draw ``chart`` (a :class:`~gearsym.analysis.chart.Chart`) and save it to ``path`` (.png, .svg, .pdf)."""
+def _shade_regimes(ax, chart, shown: set) -> None:
+    """Each region's cells in the shade of its strongest regime (regions without regimes stay white)."""
+    import numpy as np
+    from matplotlib.colors import ListedColormap
+
+    from gearsym.analysis.chart_regimes import worst_regime
+    from gearsym.analysis.gear_quantities import REGIMES
+
+    code = {r.id: REGIMES.index(worst_regime(r.regimes)) for r in chart.regions if r.regimes}
+    if not code:
+        return
+    cells = np.vectorize(lambda k: code.get(int(k), -1), otypes=[float])(chart.region_map)
+    cells[cells < 0] = np.nan
+    (x0, x1), (y0, y1) = sorted(chart.x[1:]), sorted(chart.y[1:])
+    ax.imshow(cells, origin="lower", extent=(x0, x1, y0, y1), aspect="auto", interpolation="nearest",
+              cmap=ListedColormap([REGIME_SHADES[r] for r in REGIMES]), vmin=-0.5, vmax=len(REGIMES) - 0.5, zorder=0)
+    for k, regime in enumerate(REGIMES):
+        if k in code.values():   # an empty polygon: a swatch in the legend, drawn nowhere
+            ax.fill([], [], facecolor=REGIME_SHADES[regime], edgecolor="0.6", linewidth=0.5, label=regime)
+            shown.add(regime)
+
+
+def plot_chart(chart, path: str | Path, *, title: str = "", meshes=()) -> Path:
+    """Draw ``chart`` (a :class:`~gearsym.analysis.chart.Chart`) and save it to ``path`` (.png, .svg, .pdf).
+
+    ``meshes`` names the meshes of the regions' regimes (``System.mesh_names``) in their labels.
+    """
+    from gearsym.analysis.chart_regimes import regime_text
+
     xname, x0, x1 = chart.x
     yname, y0, y1 = chart.y
     with paper_style():
         fig, ax = plt.subplots(figsize=(6.4, 4.6))
         shown: set = set()
+        _shade_regimes(ax, chart, shown)
         for L in chart.loci:
             xy = L.xy
             style = dict(STYLES[L.kind])
@@ -34,7 +71,8 @@ def plot_chart(chart, path: str | Path, *, title: str = "") -> Path:
             if L.multiple > 1:
                 style["color"] = "0.35"
             key = (L.kind, L.multiple)
-            ax.plot(xy[:, 0], xy[:, 1], label=None if key in shown else L.name, **style)
+            name = f"grazing ({L.multiple}T)" if L.kind == "grazing" else L.name
+            ax.plot(xy[:, 0], xy[:, 1], label=None if key in shown else name, **style)
             shown.add(key)
             for p in L.codim2:
                 marker = MARKERS.get(p.label, "x")
@@ -44,7 +82,9 @@ def plot_chart(chart, path: str | Path, *, title: str = "") -> Path:
                 shown.add(p.label)
                 ax.annotate(name, (p.x, p.y), textcoords="offset points", xytext=(4, 4), fontsize=7)
         for r in chart.regions:
-            ax.text(r.x, r.y, r.label, fontsize=8, ha="center", va="center", style="italic",
+            words = r.label + (f"\n{regime_text(meshes or [f'mesh {k + 1}' for k in range(len(r.regimes))], r.regimes)}"
+                               if r.regimes else "")
+            ax.text(r.x, r.y, words, fontsize=8, ha="center", va="center", style="italic",
                     bbox=dict(boxstyle="round,pad=0.2", facecolor="white", edgecolor="0.7", linewidth=0.5))
         ax.set_xlim(min(x0, x1), max(x0, x1))
         ax.set_ylim(min(y0, y1), max(y0, y1))

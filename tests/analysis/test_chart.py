@@ -167,7 +167,7 @@ def test_chart_command_errors_one_line_each(capsys):
     lines = err.strip().splitlines()
     assert lines[0] == "gearsym: error: 6 problems:" and len(lines) == 7
     for text in ("--x A and B must differ, not both 1", "--y A must be a number, not 'x'",
-                 "--loci 'hopf' is not a locus kind (fold, pd, ns)", "--seeds must be a whole number",
+                 "--loci 'hopf' is not a locus kind (fold, pd, ns, grazing)", "--seeds must be a whole number",
                  "--lyapunov-periods must be 0 (none) or a whole number of periods in [20, ", "c.gif"):
         assert any(text in line for line in lines), text
 
