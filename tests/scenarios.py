@@ -749,3 +749,87 @@ def parker_lin_lags(block):
     psi = [Fraction(360 * j, n) for j in range(n)]
     gamma_rs = Fraction(str(block.get("ring_phase", 0.0)))
     return ([(zs * p / 360) % 1 for p in psi], [(gamma_rs - zr * p / 360) % 1 for p in psi])
+
+
+def one_mesh_law(name: str, p: dict):
+    """(field of a region, surfaces (drive, back)) of a one-mesh model's equations, written here: Kahraman & Singh's
+    SDOF pair in its DTE (the file's comment), Aihara & Sakamoto's model A (``x'' = c1 (T - kappa f(x - e) - 2 zeta
+    (x' - e'))``, c1 = 1/2)."""
+    w = p["omega"]
+    if name == "kahraman_sdof":
+        def kappa(t):
+            return 1 + p["ka1"] * math.cos(w * t) + p["ka2"] * math.cos(2 * w * t) + p["ka3"] * math.cos(3 * w * t)
+
+        def forcing(t):
+            return sum(p[f"F{j}"] * (j * w) ** 2 * math.cos(j * w * t + p[f"phi_e{j}"]) for j in (1, 2, 3))
+
+        def field(region):
+            def f(t, y):
+                u, v = y
+                spring = {1: u - 1, 0: 0.0, -1: u + 1}[region]
+                return [v, p["Fm"] + forcing(t) - kappa(t) * spring - 2 * p["zeta"] * v]
+            return f
+
+        return field, (lambda t, y: y[0] - 1, lambda t, y: y[0] + 1)
+
+    def e(t):
+        return p["ea"] * math.cos(w * t + p["phi_e"])
+
+    def de(t):
+        return -p["ea"] * w * math.sin(w * t + p["phi_e"])
+
+    def field(region):
+        def f(t, y):
+            x, v = y
+            d = x - e(t)
+            spring = {1: d, 0: 0.0, -1: d + 2 * p["eta"]}[region]
+            return [v, 0.5 * (p["T"] - (1 + p["ka"] * math.sin(w * t)) * spring - 2 * p["zeta"] * (v - de(t)))]
+        return f
+
+    return field, (lambda t, y: y[0] - e(t), lambda t, y: y[0] - e(t) + 2 * p["eta"])
+
+
+def scipy_contacts(name: str, p: dict, y0, t0: float, t1: float, *, max_events: int = 100000):
+    """``(separations, back contacts, contact states visited, end state)`` of the one-mesh model ``name``
+    (``kahraman_sdof`` or ``neither_shaft``) at parameters ``p`` from ``(t0, y0)`` to ``t1``: scipy's DOP853, one
+    contact region at a time, each region's field until a terminal event on one of its boundaries."""
+    from scipy.integrate import solve_ivp
+
+    field, (h_drive, h_back) = one_mesh_law(name, p)
+    y = np.array(y0, dtype=float)
+    t, T = float(t0), float(t1)
+    region = 1 if h_drive(t, y) >= 0 else (-1 if h_back(t, y) < 0 else 0)
+    separations = back = 0
+    visited = {region}
+    for _ in range(max_events):
+        events = []
+        if region == 1:
+            events.append(("separation", h_drive, -1))
+        elif region == 0:
+            events += [("drive", h_drive, 1), ("back", h_back, -1)]
+        else:
+            events.append(("leave back", h_back, 1))
+        fns = []
+        for _, h, direction in events:
+            def fn(tt, yy, h=h):
+                return h(tt, yy)
+            fn.terminal, fn.direction = True, direction
+            fns.append(fn)
+        sol = solve_ivp(field(region), (t, T), y, method="DOP853", rtol=1e-11, atol=1e-12, events=fns)
+        hit = [(sol.t_events[k][0], k) for k in range(len(fns)) if len(sol.t_events[k])]
+        if not hit:
+            y = sol.y[:, -1]
+            break
+        t, k = min(hit)
+        y = sol.y_events[k][0]
+        kind = events[k][0]
+        if kind == "separation":
+            separations, region = separations + 1, 0
+        elif kind == "drive":
+            region = 1
+        elif kind == "back":
+            back, region = back + 1, -1
+        else:
+            region = 0
+        visited.add(region)
+    return separations, back, visited, y

@@ -194,6 +194,11 @@ class Region:
     regimes: tuple[str, ...] = ()
     """The impact regime of each mesh (``System.mesh_names``) of the motion found there, when the chart was asked
     for them (:attr:`ChartSettings.regimes`); empty otherwise or where the motion has none (a divergent start)."""
+    state: np.ndarray | None = field(default=None, repr=False)
+    """The start (at time 0) of the run the regimes were measured on: the shot orbit's state, else the state after
+    the transient."""
+    span: float = 0.0
+    """That run's length in model time: the orbit's period, else the recorded forcing periods."""
 
 
 @dataclass(frozen=True)
@@ -264,7 +269,8 @@ class Chart:
                           "ends": list(L.ends)} | ({"surface": L.surface} if L.surface else {}) for L in self.loci],
                 "regions": [{"id": r.id, self.x[0]: r.x, self.y[0]: r.y, "label": r.label, "period": r.period,
                              "stable": r.stable, "cells": r.cells, "reason": r.reason}
-                            | ({"regimes": list(r.regimes)} if r.regimes else {}) for r in self.regions],
+                            | ({"regimes": list(r.regimes), "state": r.state.tolist(), "span": r.span}
+                               if r.regimes else {}) for r in self.regions],
                 "seeds": [{"kind": s.kind, "multiple": s.multiple, self.x[0]: s.x, self.y[0]: s.y, "locus": s.locus,
                            "note": s.note} | ({"surface": s.surface} if s.surface else {}) for s in self.seeds]}
 
@@ -445,7 +451,7 @@ def _region_task(shared: tuple, item: tuple):
     xv, yv = item
     at = system.with_params(**{xname: xv, yname: yv})
     outcome = settle(at, y0, settings=settings, bs=bs, cs=cs)
-    return outcome, (outcome_regimes(at, outcome, settings=settings, record=bs.record) if regimes else ())
+    return outcome, (outcome_regimes(at, outcome, settings=settings, record=bs.record) if regimes else ((), None, 0.0))
 
 
 def _seed_name(seed: Seed) -> str:
@@ -590,8 +596,9 @@ def stability_chart(system: System, *, x: tuple[str, float, float], y: tuple[str
         shared = (system, xname, yname, y0, settings, chart.basin(), cs, chart.regimes)
         regions = []
         outcomes = executor.map(_region_task, [s[:2] for s in samples], shared=shared)
-        for rid, ((o, regimes), (xv, yv, cells)) in enumerate(zip(outcomes, samples)):   # outcomes first: read to its end
-            regions.append(Region(rid, float(xv), float(yv), o.label, o.period, o.reason, cells, o.stable, regimes))
+        for rid, ((o, (regimes, start, span)), (xv, yv, cells)) in enumerate(zip(outcomes, samples)):   # read to its end
+            regions.append(Region(rid, float(xv), float(yv), o.label, o.period, o.reason, cells, o.stable, regimes,
+                                  start, span))
             say(f"  region {rid} at {xname} = {xv:.6g}, {yname} = {yv:.6g}: {o.label}"
                 + (f"; {regime_text(system.mesh_names, regimes)}" if regimes else ""))
     except (KeyboardInterrupt, Interrupted):

@@ -27,7 +27,8 @@ from gearsym.engine.settings import Settings
 from gearsym.errors import IntegrationError
 
 
-def outcome_regimes(system: System, outcome, *, settings: Settings = Settings(), record: int = 32) -> tuple[str, ...]:
+def outcome_regimes(system: System, outcome, *, settings: Settings = Settings(),
+                    record: int = 32) -> tuple[tuple[str, ...], np.ndarray | None, float]:
     """The impact regime of each mesh of the motion that :func:`~gearsym.analysis.basins.settle` found.
 
     Parameters
@@ -42,21 +43,22 @@ def outcome_regimes(system: System, outcome, *, settings: Settings = Settings(),
 
     Returns
     -------
-    tuple of str
-        One regime per mesh (``system.mesh_names``); empty for a start that diverged or failed, or whose run
-        could not be measured.
+    (tuple of str, ndarray or None, float)
+        One regime per mesh (``system.mesh_names``), the start (at time 0) and the length (model time) of the
+        run they were measured on; ``((), None, 0.0)`` for a start that diverged or failed, or whose run could
+        not be measured.
     """
     period = system.forcing_period
     if outcome.label in ("divergent", "failed") or period is None or not np.all(np.isfinite(outcome.end_state)):
-        return ()
+        return (), None, 0.0
     if outcome.shooting_state is not None and outcome.period:
         start, span = outcome.shooting_state, outcome.period * period
     else:   # chaos, a torus or an orbit not shot: the recorded span after the transient (whole forcing periods)
         start, span = outcome.end_state, record * period
     try:
-        return run_quantities(system, start, 0.0, span, settings=settings).regimes
+        return run_quantities(system, start, 0.0, span, settings=settings).regimes, np.array(start), float(span)
     except IntegrationError:
-        return ()
+        return (), None, 0.0
 
 
 def regime_text(meshes: Sequence[str], regimes: Sequence[str]) -> str:

@@ -55,7 +55,7 @@ def surface_extremes(system: System, y0, t0: float, t1: float, *, steps: int,
     """
     run = flow(system, y0, t0, t1, steps=steps, settings=settings, record=True)
     times = np.linspace(t0, t1, steps + 1)
-    h = np.array([system.switching(t, y) for t, y in zip(times, run.samples)])
+    h = system.switching_along(times, run.samples)
     dt = (t1 - t0) / steps
     rates: dict[int, np.ndarray] = {}
 

@@ -170,6 +170,34 @@ class System:
         self.library.switching(t, y, self.p, out)
         return out
 
+    def switching_along(self, times, states) -> np.ndarray:
+        """The switching functions at many points of a run: row ``i`` is ``h(times[i], states[i])``.
+
+        The inputs are checked once (not once per point, as :meth:`switching` does), so a run's grid costs
+        one call of the generated code per point.
+
+        Raises
+        ------
+        ParameterError
+            ``times`` is not a 1-D array of finite numbers, or ``states`` is not one row of ``n_state`` finite
+            numbers per time.
+        """
+        try:
+            t = np.ascontiguousarray(times, dtype=float)
+            y = np.ascontiguousarray(states, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ParameterError(f"times and states must be arrays of numbers ({exc})") from None
+        if t.ndim != 1 or y.shape != (len(t), self.n_state):
+            raise ParameterError(f"switching_along needs times of shape (n,) and states of shape (n, {self.n_state}), "
+                                 f"not {t.shape} and {y.shape}")
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(y))):
+            raise ParameterError("switching_along needs finite times and states")
+        out = np.empty((len(t), len(self.switching_names)))
+        switching, p = self.library.switching, self.p
+        for i, ti in enumerate(t.tolist()):
+            switching(ti, y[i], p, out[i])
+        return out
+
     def excitations(self, t: float) -> np.ndarray:
         """The model's time functions at ``t`` (stiffness shapes, errors, torque fluctuation; the time terms of a
         model written as equations), in the order of the generated ``excite``."""

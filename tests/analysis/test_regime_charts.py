@@ -1,0 +1,103 @@
+"""Impact-regime charts and grazing loci in ``gearsym chart``.
+
+* The command's grazing-locus points equal the API's locus (``locus_point(kind="grazing")`` corrected at each
+  point's own ``y``), and each is a grazing orbit: the brute-force smallest ``u - 1`` of the orbit shot there,
+  sampled on a fine grid, is zero.
+* Each region's impact regime equals an independent count of separations and back contacts: scipy's
+  ``solve_ivp`` with terminal events, one contact region at a time (tests/scenarios.py: scipy_contacts), from the
+  region's orbit state over the same span; scipy's run also comes back to its start (the state is an orbit).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+import gearsym
+from gearsym.analysis.chart import ChartSettings, stability_chart
+from gearsym.analysis.gear_quantities import regime_of
+from gearsym.analysis.loci import locus_point
+from gearsym.analysis.shooting import shoot
+from gearsym.cli.main import main
+from gearsym.engine.integrate import flow
+from gearsym.engine.settings import Settings
+from gearsym.errors import NoMeshError, SettingsError
+from tests.scenarios import ODE, scipy_contacts
+
+STEPS = 128   # a coarse grid keeps the locus cheap; the comparisons below are made at the same steps
+KAHRAMAN = ["chart", "kahraman_sdof", "--x", "omega", "0.52", "0.56", "--y", "zeta", "0.045", "0.055", "--loci",
+            "grazing", "--seeds", "1", "--resolution", "16", "--subharmonics", "", "--steps", str(STEPS), "--regimes",
+            "--transient", "60", "--record", "8", "--lyapunov-periods", "0", "--quiet"]
+
+
+def _regions_equal_scipy(name: str, system, regions, xname: str, yname: str) -> list[str]:
+    found = []
+    for r in regions:
+        at = system.with_params(**{xname: r["x"], yname: r["y"]})
+        separations, back, visited, end = scipy_contacts(name, dict(at.params), r["state"], 0.0, r["span"])
+        assert np.linalg.norm(end - r["state"]) < 1e-6 * (1 + np.linalg.norm(r["state"])), r   # an orbit
+        assert r["regimes"] == [regime_of(visited)], (r, separations, back)
+        found.append(r["regimes"][0])
+    return found
+
+
+def test_the_chart_command_draws_grazing_loci_of_the_api_and_labels_regions_as_scipy_counts(tmp_path, capsys):
+    table = tmp_path / "chart.csv"
+    assert main([*KAHRAMAN, "--out", str(table)]) == 0
+    out = capsys.readouterr().out
+    rows = list(csv.DictReader(table.open()))
+    meta = json.loads(table.with_suffix(".json").read_text())
+    system = gearsym.load_system("kahraman_sdof")
+    settings = Settings(steps=STEPS)
+    assert rows and {r["kind"] for r in rows} == {"grazing h_m_drive"}
+    assert "locus 0: grazing h_m_drive (1T)" in out
+    for row in rows:
+        x, y = float(row["omega"]), float(row["zeta"])
+        api = locus_point(system, kind="grazing", x="omega", y="zeta", start=(x, y), surface="h_m_drive",
+                          settings=settings)
+        assert api.x == pytest.approx(x, abs=1e-8), row
+        # brute force: the orbit there just touches the drive surface u = 1
+        s = system.with_params(omega=x, zeta=y)
+        orbit = shoot(s, settings=settings)
+        u = flow(s, orbit.state, 0.0, orbit.period, steps=20 * STEPS, settings=settings, record=True).samples[:, 0]
+        assert abs(u.min() - 1.0) < 1e-6, row
+    regions = [{"x": r["omega"], "y": r["zeta"], **r} for r in meta["regions"]]
+    assert meta["meshes"] == ["m"]
+    found = _regions_equal_scipy("kahraman_sdof", system, regions, "omega", "zeta")
+    # below the grazing omega the orbit separates once a period, above it stays in contact (docs/gear-quantities.md)
+    assert sorted(found) == ["no-impact", "single-sided"]
+    for r in regions:
+        assert f"zeta = {r['y']:.6g}: period-1; {r['regimes'][0]}" in out
+
+
+@pytest.mark.slow
+def test_a_neither_shaft_regime_chart_in_omega_and_T_equals_scipy_in_every_region():
+    system = gearsym.load_system("neither_shaft")
+    chart = stability_chart(system, x=("omega", 1.2, 1.9), y=("T", 0.6, 1.4), loci=["grazing", "fold"],
+                            settings=Settings(steps=256),
+                            chart=ChartSettings(seeds=2, subharmonics=(), resolution=40, regimes=True, transient=200,
+                                                record=8, lyapunov_periods=0))
+    assert any(L.kind == "grazing" for L in chart.loci)
+    regions = [{"x": r.x, "y": r.y, "regimes": list(r.regimes), "state": r.state, "span": r.span}
+               for r in chart.regions if r.regimes]
+    assert len(regions) >= 2
+    found = _regions_equal_scipy("neither_shaft", system, regions, "omega", "T")
+    assert len(set(found)) >= 2
+
+
+def test_regimes_need_meshes_and_a_yes_or_no():
+    with pytest.raises(SettingsError, match="regimes must be True or False"):
+        ChartSettings(regimes="yes")
+    system = gearsym.load_system(str(ODE / "duffing.toml"))
+    with pytest.raises(NoMeshError, match="duffing has no meshes .* no impact regime chart"):
+        stability_chart(system, x=("omega", 0.8, 2.2), y=("F", 0.2, 0.4), chart=ChartSettings(regimes=True))
+
+
+def test_the_chart_command_refuses_regimes_of_a_model_without_meshes(capsys):
+    code = main(["chart", str(ODE / "duffing.toml"), "--x", "omega", "0.8", "2.2", "--y", "F", "0.2", "0.4",
+                 "--regimes"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "duffing has no meshes" in err[0] and "impact regime chart" in err[0]
