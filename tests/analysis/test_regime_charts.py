@@ -101,3 +101,21 @@ def test_the_chart_command_refuses_regimes_of_a_model_without_meshes(capsys):
                  "--regimes"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "duffing has no meshes" in err[0] and "impact regime chart" in err[0]
+
+
+def test_the_no_impact_boundary_of_the_linear_pair_is_its_closed_form():
+    # Kahraman & Singh's pair with constant stiffness: in drive contact it is linear, u - 1 = Fm + A cos(.) with
+    # A = F1 w^2 / |1 - w^2 + 2 i zeta w|, and the orbit grazes the drive surface where A = Fm:
+    # F1 = Fm |1 - w^2 + 2 i zeta w| / w^2 (the no-impact region lies below)
+    system = gearsym.load_system("kahraman_sdof").with_params(ka1=0.0, ka2=0.0, ka3=0.0, F2=0.0, F3=0.0)
+    p = system.params
+
+    def closed(w: float) -> float:
+        return p["Fm"] * abs(1 - w**2 + 2j * p["zeta"] * w) / w**2
+
+    for w in (0.6, 1.6):   # from the linear orbit on the no-impact side (shooting from rest finds a rattling one)
+        F1 = 0.97 * closed(w)
+        Z = F1 * w**2 / (1 - w**2 + 2j * p["zeta"] * w)     # u = 1 + Fm + Re(Z e^{i w t})
+        P = locus_point(system, kind="grazing", x="F1", y="omega", start=(F1, w), surface="h_m_drive",
+                        state=[1 + p["Fm"] + Z.real, (1j * w * Z).real], settings=Settings(steps=256))
+        assert P.x == pytest.approx(closed(w), rel=1e-6), w
