@@ -39,7 +39,7 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 
 from gearsym.analysis.basins import BasinSettings, settle
-from gearsym.analysis.chart_regimes import outcome_regimes, regime_text
+from gearsym.analysis.chart_regimes import outcome_regimes, probe_cells, probe_note, regime_text
 from gearsym.analysis.classify import ClassifySettings
 from gearsym.analysis.lyapunov import start_state
 from gearsym.analysis.continuation import ContinuationSettings, resonance_curve
@@ -93,6 +93,13 @@ class ChartSettings:
         Label each region by the impact regime of every mesh as well
         (:mod:`gearsym.analysis.chart_regimes`; default False): a gear train's
         impact-regime chart.
+    regime_probes : int
+        With ``regimes``: also start on a lattice of ``regime_probes`` x
+        ``regime_probes`` cells over the box (default 0: none), each measured
+        the same way. A region whose probes disagree with its own start holds
+        motions of several regimes (a boundary that is no locus: the grazing of
+        a chaotic attractor); the figure shades each cell as its nearest start
+        in its region.
     """
 
     seeds: int = 3
@@ -106,6 +113,7 @@ class ChartSettings:
     lyapunov_periods: int = 500
     settle: int = 10000
     regimes: bool = False
+    regime_probes: int = 0
 
     def __post_init__(self) -> None:
         problems: list[str] = []
@@ -113,7 +121,7 @@ class ChartSettings:
             "seeds": ("whole", 1, 1000), "resolution": ("whole", 8, MAX_RESOLUTION), "min_region": ("positive", 1.0),
             "same_tol": ("positive", 1.0), "multiplier_tol": ("positive", 1.0), "transient": ("whole", 0, 10**8),
             "record": ("whole", 2, 10**6), "lyapunov_periods": ("whole", 0, 10**8),
-            "settle": ("whole", 0, 10**8)})
+            "settle": ("whole", 0, 10**8), "regime_probes": ("whole", 0, 100)})
         if self.regimes is not True and self.regimes is not False:
             problems.append(f"regimes must be True or False, not {self.regimes!r}")
         try:
@@ -199,6 +207,8 @@ class Region:
     the transient."""
     span: float = 0.0
     """That run's length in model time: the orbit's period, else the recorded forcing periods."""
+    probes: tuple[tuple[float, float, tuple[str, ...]], ...] = ()
+    """``(x, y, regimes)`` of the region's lattice probes (:attr:`ChartSettings.regime_probes`)."""
 
 
 @dataclass(frozen=True)
@@ -270,7 +280,9 @@ class Chart:
                 "regions": [{"id": r.id, self.x[0]: r.x, self.y[0]: r.y, "label": r.label, "period": r.period,
                              "stable": r.stable, "cells": r.cells, "reason": r.reason}
                             | ({"regimes": list(r.regimes), "state": r.state.tolist(), "span": r.span}
-                               if r.regimes else {}) for r in self.regions],
+                               if r.regimes else {})
+                            | ({"probes": [{self.x[0]: px, self.y[0]: py, "regimes": list(pr)} for px, py, pr in r.probes]}
+                               if r.probes else {}) for r in self.regions],
                 "seeds": [{"kind": s.kind, "multiple": s.multiple, self.x[0]: s.x, self.y[0]: s.y, "locus": s.locus,
                            "note": s.note} | ({"surface": s.surface} if s.surface else {}) for s in self.seeds]}
 
@@ -559,9 +571,16 @@ def stability_chart(system: System, *, x: tuple[str, float, float], y: tuple[str
             found = _seeds_of(system, xname, xlo, xhi, yname, yv, kinds, chart, settings)
             say(f"resonance curve at {yname} = {yv:.6g}: {len(found)} seed(s) "
                 + ", ".join(f"{_seed_name(s)} ({s.multiple}T) at {s.x:.6g}" for s in found if s.kind != "none"))
+            touched: list[tuple[Seed, int]] = []   # this curve's grazing seeds traced and their locus
             for seed in found:
                 if seed.kind == "none":
                     seeds.append(seed)
+                    continue
+                with_ = next((k for t, k in touched if seed.kind == "grazing" and t.multiple == seed.multiple
+                              and abs(t.x - seed.x) <= chart.same_tol * (1 + abs(seed.x))), None)
+                if with_ is not None:   # several surfaces touched at one orbit (symmetric meshes): one locus drawn
+                    seeds.append(replace(seed, locus=with_, note=f"grazes at the point of locus {with_}, its orbit "
+                                                                 "touching several surfaces at once: not traced again"))
                     continue
                 same = [L for L in traced if (L.kind, L.multiple, L.surface) == (seed.kind, seed.multiple, seed.surface)]
                 sx = _corrected_x(system, seed, (xname, yname), settings) if same else seed.x
@@ -569,6 +588,7 @@ def stability_chart(system: System, *, x: tuple[str, float, float], y: tuple[str
                           None)
                 if on is not None:
                     seeds.append(replace(seed, locus=on.id, note=f"on locus {on.id}, already traced"))
+                    touched.append((seed, on.id))
                     continue
                 try:
                     points, ends = _trace(system, seed, xname, yname, box, settings, locus)
@@ -586,6 +606,8 @@ def stability_chart(system: System, *, x: tuple[str, float, float], y: tuple[str
                 L = ChartLocus(len(traced), seed.kind, seed.multiple, tuple(points), ends, seed.surface)
                 traced.append(L)
                 seeds.append(replace(seed, locus=L.id, note=f"traced as locus {L.id}"))
+                if seed.kind == "grazing":
+                    touched.append((seed, L.id))
                 marks = ", ".join(f"{p.label} at ({p.x:.6g}, {p.y:.6g})" for p in L.codim2)
                 say(f"  locus {L.id}: {L.name}, {len(points)} points; ends: {ends[0]}; {ends[1]}"
                     + (f"; {marks}" if marks else ""))
@@ -595,12 +617,17 @@ def stability_chart(system: System, *, x: tuple[str, float, float], y: tuple[str
         executor = executor or Executor()
         shared = (system, xname, yname, y0, settings, chart.basin(), cs, chart.regimes)
         regions = []
-        outcomes = executor.map(_region_task, [s[:2] for s in samples], shared=shared)
-        for rid, ((o, (regimes, start, span)), (xv, yv, cells)) in enumerate(zip(outcomes, samples)):   # read to its end
+        probes = probe_cells(region_map, ((xlo, xhi), (ylo, yhi)), chart.regime_probes if chart.regimes else 0)
+        outcomes = list(executor.map(_region_task, [s[:2] for s in samples] + [q[1:] for q in probes], shared=shared))
+        found: dict[int, list] = {}
+        for (rid, px, py), (_, (regimes, _, _)) in zip(probes, outcomes[len(samples):]):
+            found.setdefault(rid, []).append((float(px), float(py), regimes))
+        for rid, ((o, (regimes, start, span)), (xv, yv, cells)) in enumerate(zip(outcomes, samples)):
             regions.append(Region(rid, float(xv), float(yv), o.label, o.period, o.reason, cells, o.stable, regimes,
-                                  start, span))
+                                  start, span, tuple(found.get(rid, ()))))
             say(f"  region {rid} at {xname} = {xv:.6g}, {yname} = {yv:.6g}: {o.label}"
-                + (f"; {regime_text(system.mesh_names, regimes)}" if regimes else ""))
+                + (f"; {regime_text(system.mesh_names, regimes)}" if regimes else "")
+                + probe_note(regimes, found.get(rid, ())))
     except (KeyboardInterrupt, Interrupted):
         raise Interrupted(f"interrupted: {len(traced)} loci traced", partial=partial()) from None
     return Chart((xname, float(x[1]), float(x[2])), (yname, float(y[1]), float(y[2])), tuple(traced),

@@ -61,6 +61,64 @@ def outcome_regimes(system: System, outcome, *, settings: Settings = Settings(),
         return (), None, 0.0
 
 
+def probe_cells(region_map: np.ndarray, box, count: int) -> list[tuple[int, float, float]]:
+    """``(region id, x, y)`` of the cells of a ``count`` x ``count`` lattice over the box that lie in a region
+    (walls and slivers, id -1, are left out); ``[]`` for ``count = 0``.
+
+    Examples
+    --------
+    >>> probe_cells(np.array([[0, 0], [1, -1]]), ((0.0, 2.0), (0.0, 2.0)), 2)
+    [(0, 0.5, 0.5), (0, 1.5, 0.5), (1, 0.5, 1.5)]
+    """
+    if not count:
+        return []
+    ny, nx = region_map.shape
+    (x0, x1), (y0, y1) = box
+    out = []
+    for j in range(count):
+        iy = min(ny - 1, int((j + 0.5) * ny / count))
+        for i in range(count):
+            ix = min(nx - 1, int((i + 0.5) * nx / count))
+            rid = int(region_map[iy, ix])
+            if rid >= 0:
+                out.append((rid, x0 + (ix + 0.5) * (x1 - x0) / nx, y0 + (iy + 0.5) * (y1 - y0) / ny))
+    return out
+
+
+def probe_note(regimes: Sequence[str], probes) -> str:
+    """``" (probes: ...)"`` when a region's lattice probes found other regimes than its own start, else ``""``."""
+    other = [tuple(r) for _, _, r in probes if r and tuple(r) != tuple(regimes)]
+    if not other:
+        return ""
+    counts = {worst_regime(r): 0 for r in other}
+    for r in other:
+        counts[worst_regime(r)] += 1
+    return (f" (also {', '.join(f'{k} at {n}' for k, n in counts.items())} of its {len(probes)} probe(s): "
+            "a boundary that is no locus)")
+
+
+def regime_cells(chart) -> np.ndarray:
+    """Each raster cell's strongest regime over the meshes, as an index into
+    :data:`~gearsym.analysis.gear_quantities.REGIMES` (-1: a wall, a sliver or no regime): the regime of the
+    nearest of its region's starts (its own and its lattice probes), in cell units."""
+    ny, nx = chart.region_map.shape
+    (x0, x1), (y0, y1) = sorted(chart.x[1:]), sorted(chart.y[1:])
+    out = np.full((ny, nx), -1, dtype=int)
+    jj, ii = np.mgrid[0:ny, 0:nx]
+    for r in chart.regions:
+        points = [(r.x, r.y, r.regimes)] + list(r.probes)
+        points = [(px, py, reg) for px, py, reg in points if reg]
+        mask = chart.region_map == r.id
+        if not points or not mask.any():
+            continue
+        cx = np.array([(px - x0) / (x1 - x0) * nx - 0.5 for px, _, _ in points])
+        cy = np.array([(py - y0) / (y1 - y0) * ny - 0.5 for _, py, _ in points])
+        d = (ii[mask][:, None] - cx[None, :]) ** 2 + (jj[mask][:, None] - cy[None, :]) ** 2
+        codes = np.array([REGIMES.index(worst_regime(reg)) for _, _, reg in points])
+        out[mask] = codes[np.argmin(d, axis=1)]
+    return out
+
+
 def regime_text(meshes: Sequence[str], regimes: Sequence[str]) -> str:
     """The regimes of a region in a few words: the regime alone for one mesh, else the meshes of each regime.
 
@@ -96,4 +154,4 @@ def worst_regime(regimes: Sequence[str]) -> str:
     return max(regimes, key=REGIMES.index) if regimes else ""
 
 
-__all__ = ["outcome_regimes", "regime_text", "worst_regime"]
+__all__ = ["outcome_regimes", "probe_cells", "probe_note", "regime_cells", "regime_text", "worst_regime"]

@@ -113,6 +113,9 @@ def add_chart(sub) -> None:
                   "touching a switching surface: the boundaries of impact regimes); default fold,pd,ns")
     p.add_argument("--regimes", action="store_true", help="label each region by the impact regime of every mesh as well (no-impact, "
                                 "single-sided, double-sided; a gear train's impact-regime chart)")
+    v.option(p, "--regime-probes", rule=v.whole(0, 100), default="0", metavar="N",
+             help="with --regimes: also measure the regime at an N x N lattice of cells, so that a region holding "
+                  "several regimes (a boundary that is no locus) shows them (default 0: none)")
     v.option(p, "--seeds", rule=v.whole(1, 1000), default="3",
              help="resonance curves in the first parameter, at this many values of the second, that seed the "
                   "loci (default 3)")
@@ -124,6 +127,8 @@ def add_chart(sub) -> None:
     v.cross(p, lambda a: [f"--x and --y vary the same parameter '{a.x[0]}'"] if a.x[0] == a.y[0] else [],
             needs=("x", "y"))
     v.cross(p, _chart_cross, needs=("steps", "subharmonics"))
+    v.cross(p, lambda a: ["--regime-probes needs --regimes"] if a.regime_probes and not a.regimes else [],
+            needs=("regime_probes",))
     v.cross(p, lambda a: v.swept(a, {a.x[0]: "--x", a.y[0]: "--y"}), needs=("set", "x", "y"))
     p.set_defaults(run=run_chart)
 
@@ -141,6 +146,7 @@ def run_chart(args) -> int:
     from gearsym.errors import Interrupted
 
     cs = ChartSettings(seeds=args.seeds, resolution=args.resolution, regimes=args.regimes,
+                       regime_probes=args.regime_probes,
                        **o.given(args, "subharmonics", "transient", "record", "settle", "lyapunov_periods"))
     system, model = _open(args, lambda system, model: [
         f"{flag} {v._shown(name)} is not a parameter of {model.name} (parameters: {', '.join(system.param_names)})"
@@ -184,7 +190,7 @@ def run_chart(args) -> int:
 
 
 def _summarise_chart(chart, meshes=()) -> None:
-    from gearsym.analysis.chart_regimes import regime_text
+    from gearsym.analysis.chart_regimes import probe_note, regime_text
 
     xname, yname = chart.x[0], chart.y[0]
     for L in chart.loci:
@@ -195,7 +201,7 @@ def _summarise_chart(chart, meshes=()) -> None:
         say("no locus in the box (no seeding resonance curve met a bifurcation of the kinds asked for)")
     for r in chart.regions:
         say(f"region {r.id} ({r.cells} cells) at {xname} = {r.x:.6g}, {yname} = {r.y:.6g}: {r.label}"
-            + (f"; {regime_text(meshes, r.regimes)}" if r.regimes else ""))
+            + (f"; {regime_text(meshes, r.regimes)}" if r.regimes else "") + probe_note(r.regimes, r.probes))
 
 
 # --- basins ----------------------------------------------------------------------------------------

@@ -30,23 +30,22 @@ WIDTH = {1: 1.2, 2: 0.9, 4: 0.7}
 
 
 def _shade_regimes(ax, chart, shown: set) -> None:
-    """Each region's cells in the shade of its strongest regime (regions without regimes stay white)."""
+    """Each cell in the shade of its strongest regime (its nearest start in its region; others stay white)."""
     import numpy as np
     from matplotlib.colors import ListedColormap
 
-    from gearsym.analysis.chart_regimes import worst_regime
+    from gearsym.analysis.chart_regimes import regime_cells
     from gearsym.analysis.gear_quantities import REGIMES
 
-    code = {r.id: REGIMES.index(worst_regime(r.regimes)) for r in chart.regions if r.regimes}
-    if not code:
+    codes = regime_cells(chart)
+    if not (codes >= 0).any():
         return
-    cells = np.vectorize(lambda k: code.get(int(k), -1), otypes=[float])(chart.region_map)
-    cells[cells < 0] = np.nan
+    cells = np.where(codes >= 0, codes, np.nan).astype(float)
     (x0, x1), (y0, y1) = sorted(chart.x[1:]), sorted(chart.y[1:])
     ax.imshow(cells, origin="lower", extent=(x0, x1, y0, y1), aspect="auto", interpolation="nearest",
               cmap=ListedColormap([REGIME_SHADES[r] for r in REGIMES]), vmin=-0.5, vmax=len(REGIMES) - 0.5, zorder=0)
     for k, regime in enumerate(REGIMES):
-        if k in code.values():   # an empty polygon: a swatch in the legend, drawn nowhere
+        if (codes == k).any():   # an empty polygon: a swatch in the legend, drawn nowhere
             ax.fill([], [], facecolor=REGIME_SHADES[regime], edgecolor="0.6", linewidth=0.5, label=regime)
             shown.add(regime)
 
