@@ -20,6 +20,9 @@ from tests.scenarios import scipy_contacts
 CASES = [
     ("kahraman_sdof", {}, [0.3, 0.5, 0.7, 0.9, 1.1, 1.5, 2.0]),
     ("kahraman_sdof", {"Fm": 0.02, "F1": 0.05}, [0.4, 0.6, 2.0]),
+    # a large alternating load: back contact once a period (docs/gear-quantities.md, the regime chart)
+    ("kahraman_sdof", {"F1": 0.6}, [0.7, 0.8]),
+    ("kahraman_sdof", {"ka1": 0.0, "ka2": 0.0, "ka3": 0.0, "F2": 0.0, "F3": 0.0, "F1": 0.6}, [0.6, 0.7]),
     ("neither_shaft", {}, [0.4, 0.6, 0.8, 1.55, 2.0]),
     ("neither_shaft", {"eta": 0.3}, [0.75, 1.0, 1.75]),
     ("neither_shaft", {"eta": 0.6, "ea": 2.0}, [0.5, 1.0, 1.5, 2.0]),
@@ -33,7 +36,7 @@ def systems():
 
 
 def test_the_orbits_span_the_three_regimes_and_equal_scipy(systems):
-    found = []
+    found, kinds = [], {}
     for name, params in ORBITS:
         system = systems[name].with_params(**params)
         orbit = shoot(system)
@@ -44,6 +47,8 @@ def test_the_orbits_span_the_three_regimes_and_equal_scipy(systems):
         assert mesh.regime == regime_of(visited), (name, params)
         assert sum(mesh.fractions.values()) == pytest.approx(1.0, abs=1e-12)
         found.append(mesh.regime)
+        kinds.setdefault(name, set()).add(mesh.regime)
+    assert kinds["kahraman_sdof"] == kinds["neither_shaft"] == {"no-impact", "single-sided", "double-sided"}
     assert len(found) >= 20
     assert {r: found.count(r) >= 3 for r in ("no-impact", "single-sided", "double-sided")} == \
         {"no-impact": True, "single-sided": True, "double-sided": True}
