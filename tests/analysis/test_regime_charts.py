@@ -75,14 +75,15 @@ def test_the_chart_command_draws_grazing_loci_of_the_api_and_labels_regions_as_s
 
 @pytest.mark.slow
 def test_a_neither_shaft_regime_chart_in_omega_and_T_equals_scipy_in_every_region():
-    # a smaller backlash (eta = 0.6): at T = 1 the resonance curve grazes the drive side at omega = 0.4748 and the
-    # back side at 0.4881 and 0.8953 (docs/gear-quantities.md), so the box holds the three regimes
+    # a smaller backlash (eta = 0.6): at T = 1 the resonance curve grazes the drive side at omega = 0.4748, the
+    # back side at 0.4881 and 0.8953, and doubles its period at 0.894 and 1.4006 (docs/gear-quantities.md), so the
+    # box holds the three regimes (a period-2 double-sided motion between the period doublings)
     system = gearsym.load_system("neither_shaft").with_params(eta=0.6)
-    chart = stability_chart(system, x=("omega", 0.42, 1.0), y=("T", 0.9, 1.1), loci=["grazing"],
+    chart = stability_chart(system, x=("omega", 0.42, 1.7), y=("T", 0.9, 1.1), loci=["grazing", "pd"],
                             settings=Settings(steps=256),
                             chart=ChartSettings(seeds=1, subharmonics=(), resolution=32, regimes=True, transient=200,
                                                 record=8, lyapunov_periods=0))
-    assert {L.surface for L in chart.loci} == {"h_m_drive", "h_m_back"}
+    assert {L.surface for L in chart.loci if L.kind == "grazing"} == {"h_m_drive", "h_m_back"}
     regions = [{"x": r.x, "y": r.y, "regimes": list(r.regimes), "state": r.state, "span": r.span}
                for r in chart.regions if r.regimes]
     found = _regions_equal_scipy("neither_shaft", system, regions, "omega", "T")
