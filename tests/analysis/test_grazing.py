@@ -166,3 +166,22 @@ def test_mesh_quantities_of_a_model_without_meshes_say_why():
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and "mathieu has no meshes (a model written as equations)" in lines[0]
+
+
+def test_switching_along_a_run_equals_the_switching_at_each_point():
+    from gearsym.errors import ParameterError
+
+    system = gearsym.load_system("kahraman_sdof")
+    orbit = shoot(system)
+    times = np.linspace(0.0, orbit.period, 65)
+    samples = flow(system, orbit.state, 0.0, orbit.period, steps=64, record=True).samples
+    along = system.switching_along(times, samples)
+    assert along.shape == (65, 2)
+    assert np.array_equal(along, np.array([system.switching(t, y) for t, y in zip(times, samples)]))
+    with pytest.raises(ParameterError, match=r"times of shape \(n,\) and states of shape \(n, 2\), not \(65,\) and "
+                                             r"\(64, 2\)"):
+        system.switching_along(times, samples[:-1])
+    bad = samples.copy()
+    bad[3, 0] = np.nan
+    with pytest.raises(ParameterError, match="switching_along needs finite times and states"):
+        system.switching_along(times, bad)

@@ -121,3 +121,10 @@ def test_the_no_impact_boundary_of_the_linear_pair_is_its_closed_form():
         P = locus_point(system, kind="grazing", x="F1", y="omega", start=(F1, w), surface="h_m_drive",
                         state=[1 + p["Fm"] + Z.real, (1j * w * Z).real], settings=Settings(steps=256))
         assert P.x == pytest.approx(closed(w), rel=1e-6), w
+
+
+def test_regime_probes_need_regimes_on_the_command_line(capsys):
+    code = main(["chart", "kahraman_sdof", "--x", "omega", "0.5", "0.6", "--y", "zeta", "0.04", "0.06",
+                 "--regime-probes", "4"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "--regime-probes needs --regimes" in err[0]
