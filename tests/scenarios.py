@@ -833,3 +833,98 @@ def scipy_contacts(name: str, p: dict, y0, t0: float, t1: float, *, max_events: 
             region = 0
         visited.add(region)
     return separations, back, visited, y
+
+
+class FileMesh:
+    """One mesh of the reference: arms (body -> coefficient), mean stiffness, damping, half-backlash, the
+    stiffness shape ``kappa(t)`` and the error ``(e(t), e'(t))``."""
+
+    def __init__(self, name, arms, k, c, b, origin, gate, kappa, error=None):
+        self.name, self.arms, self.k, self.c, self.b = name, arms, k, c, b
+        self.origin, self.gate, self.kappa = origin, gate, kappa
+        self.error = error or (lambda t: (0.0, 0.0))
+
+    def deflection(self, th, thd, t):
+        e, de = self.error(t)
+        return (sum(a * th[n] for n, a in self.arms.items()) - e, sum(a * thd[n] for n, a in self.arms.items()) - de)
+
+    def force(self, th, thd, t):
+        d, dd = self.deflection(th, thd, t)
+        region = contact_region(d, self.b, self.origin)
+        gate = 0.0 if self.gate == "contact" and region == "free" else 1.0
+        return self.k * self.kappa(t) * backlash_value(d, self.b, self.origin) + self.c * gate * dd, d, region
+
+
+def pair_file_meshes(data: dict):
+    """(meshes, coordinate rows, L, omega_ref, k_ref) of a train of pair meshes, from its file."""
+    opts = data.get("options", {})
+    origin, gate = opts.get("backlash_origin", "center"), opts.get("mesh_damping", "always")
+    speeds = tree_speeds(data, data["drive"]["inertia"])
+    w_m = _value(data["operating"]["mesh_frequency"])
+    names = list(data["meshes"])
+    ref = data["meshes"][names[0]]               # the file's first mesh is the reference (its frequency is w_m)
+    meshes, rows = [], {}
+    for name, m in data["meshes"].items():
+        ra, rb = pair_radii(m)
+        if name == names[0]:
+            w = w_m
+        elif "frequency_ratio" in m:
+            w = w_m * _value(m["frequency_ratio"])
+        else:                                    # teeth times speed: the meshing frequency of the gears' speeds
+            w = w_m * m["teeth_a"] * abs(speeds[m["a"]]) / (ref["teeth_a"] * abs(speeds[ref["a"]]))
+        arms = {m["a"]: ra, m["b"]: -rb}
+        st = m["stiffness"]
+        meshes.append(FileMesh(name, arms, _value(st["mean"]), _value(m["damping"]), _value(m["backlash"]), origin,
+                           m.get("damping_gate", gate), harmonic_series(st.get("terms", []), w),
+                           error_series(m["error"], w) if "error" in m else None))
+        rows[f"x_{name}"] = arms
+    ra, rb = pair_radii(ref)
+    Ja, Jb = _value(data["inertias"][ref["a"]]["J"]), _value(data["inertias"][ref["b"]]["J"])
+    k = _value(ref["stiffness"]["mean"])
+    m_e = Ja * Jb / (Ja * rb**2 + Jb * ra**2)
+    L = {"half_backlash": _value(ref["backlash"]),
+         "static_deflection": _value(data["drive"]["torque"]) / (k * ra)}[opts["length_scale"]]
+    return meshes, rows, L, math.sqrt(k / m_e), k
+
+
+def planetary_file_meshes(data: dict):
+    """(meshes, coordinate rows, L, omega_ref, k_ref) of the planetary file (ring fixed, sun in, carrier out)."""
+    block = data["planetary"][0]
+    _, r, rc, alpha = planetary_geometry(block)
+    n = block["planets"]
+    w_m = data["operating"]["mesh_frequency"]
+    origin = data["options"].get("backlash_origin", "center")
+    gate = data["options"].get("mesh_damping", "always")
+    lag_s, lag_r = parker_lin_lags(block)
+    meshes, rows = [], {}
+    for kind, lags, tmpl in (("sp", lag_s, block["sun_mesh"]), ("rp", lag_r, block["ring_mesh"])):
+        st = tmpl["stiffness"]
+        for j in range(1, n + 1):
+            planet = f"p{j}"
+            arms = ({"sun": r["sun"], planet: r["planet"], "carrier": -rc * math.cos(alpha)} if kind == "sp"
+                    else {planet: -r["planet"], "carrier": -rc * math.cos(alpha)})
+            lag = 2 * math.pi * float(lags[j - 1])
+
+            def kappa(t, lag=lag, terms=st["terms"]):
+                return 1.0 + sum(x["amplitude"] * (math.cos if x.get("kind", "cos") == "cos" else math.sin)(
+                    x["order"] * (w_m * t - lag) + x.get("phase", 0.0)) for x in terms)
+
+            meshes.append(FileMesh(f"{kind}{j}", arms, st["mean"], tmpl["damping"], tmpl["backlash"], origin, gate, kappa))
+            rows[f"x_{kind}{j}"] = arms
+    inertia = block["inertia"]
+    m_s, m_p = inertia["sun"] / r["sun"] ** 2, inertia["planet"] / r["planet"] ** 2   # in u = r theta
+    k = block["sun_mesh"]["stiffness"]["mean"]
+    L = block["sun_mesh"]["backlash"]             # length_scale = half_backlash
+    assert data["options"]["length_scale"] == "half_backlash" and data["options"]["time_scale"] == "mesh"
+    return meshes, rows, L, math.sqrt(k / (m_s * m_p / (m_s + m_p))), k
+
+
+def file_meshes(data: dict):
+    """``(meshes, coordinate rows, L, omega_ref, k_ref)`` of a train's model file (``tomllib``-read): each mesh's
+    force law (:class:`FileMesh`), each mesh coordinate as ``{body: coefficient}``, the length scale, the time
+    scale's frequency and the reference mesh's stiffness, all from the file (a pair train or one planetary set,
+    ``time_scale = mesh``)."""
+    if "planetary" in data:
+        return planetary_file_meshes(data)
+    assert data["options"].get("time_scale", "mesh") == "mesh"
+    return pair_file_meshes(data)

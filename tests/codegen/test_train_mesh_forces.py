@@ -19,7 +19,6 @@ generated code's dependent-coordinate relation.
 
 from __future__ import annotations
 
-import math
 import tomllib
 
 import numpy as np
@@ -27,114 +26,18 @@ import pytest
 
 import gearsym
 from gearsym.models import resolve
-from tests.scenarios import (backlash_value, contact_region, error_series, harmonic_series, pair_radii,
-                             parker_lin_lags, planetary_geometry, tree_speeds)
+from tests.scenarios import file_meshes, pair_file_meshes
 
 CODE = {"drive": 1, "free": 0, "back": -1}
-
-
-def _value(x):
-    return x["value"] if isinstance(x, dict) else x
-
-
-class Mesh:
-    """One mesh of the reference: arms (body -> coefficient), mean stiffness, damping, half-backlash, the
-    stiffness shape ``kappa(t)`` and the error ``(e(t), e'(t))``."""
-
-    def __init__(self, name, arms, k, c, b, origin, gate, kappa, error=None):
-        self.name, self.arms, self.k, self.c, self.b = name, arms, k, c, b
-        self.origin, self.gate, self.kappa = origin, gate, kappa
-        self.error = error or (lambda t: (0.0, 0.0))
-
-    def deflection(self, th, thd, t):
-        e, de = self.error(t)
-        return (sum(a * th[n] for n, a in self.arms.items()) - e, sum(a * thd[n] for n, a in self.arms.items()) - de)
-
-    def force(self, th, thd, t):
-        d, dd = self.deflection(th, thd, t)
-        region = contact_region(d, self.b, self.origin)
-        gate = 0.0 if self.gate == "contact" and region == "free" else 1.0
-        return self.k * self.kappa(t) * backlash_value(d, self.b, self.origin) + self.c * gate * dd, d, region
-
-
-def _pair_train(data: dict):
-    """(meshes, coordinate rows, L, omega_ref, k_ref) of a train of pair meshes, from its file."""
-    opts = data.get("options", {})
-    origin, gate = opts.get("backlash_origin", "center"), opts.get("mesh_damping", "always")
-    speeds = tree_speeds(data, data["drive"]["inertia"])
-    w_m = _value(data["operating"]["mesh_frequency"])
-    names = list(data["meshes"])
-    ref = data["meshes"][names[0]]               # the file's first mesh is the reference (its frequency is w_m)
-    meshes, rows = [], {}
-    for name, m in data["meshes"].items():
-        ra, rb = pair_radii(m)
-        if name == names[0]:
-            w = w_m
-        elif "frequency_ratio" in m:
-            w = w_m * _value(m["frequency_ratio"])
-        else:                                    # teeth times speed: the meshing frequency of the gears' speeds
-            w = w_m * m["teeth_a"] * abs(speeds[m["a"]]) / (ref["teeth_a"] * abs(speeds[ref["a"]]))
-        arms = {m["a"]: ra, m["b"]: -rb}
-        st = m["stiffness"]
-        meshes.append(Mesh(name, arms, _value(st["mean"]), _value(m["damping"]), _value(m["backlash"]), origin,
-                           m.get("damping_gate", gate), harmonic_series(st.get("terms", []), w),
-                           error_series(m["error"], w) if "error" in m else None))
-        rows[f"x_{name}"] = arms
-    ra, rb = pair_radii(ref)
-    Ja, Jb = _value(data["inertias"][ref["a"]]["J"]), _value(data["inertias"][ref["b"]]["J"])
-    k = _value(ref["stiffness"]["mean"])
-    m_e = Ja * Jb / (Ja * rb**2 + Jb * ra**2)
-    L = {"half_backlash": _value(ref["backlash"]),
-         "static_deflection": _value(data["drive"]["torque"]) / (k * ra)}[opts["length_scale"]]
-    return meshes, rows, L, math.sqrt(k / m_e), k
-
-
-def _planetary(data: dict):
-    """(meshes, coordinate rows, L, omega_ref, k_ref) of the planetary file (ring fixed, sun in, carrier out)."""
-    block = data["planetary"][0]
-    _, r, rc, alpha = planetary_geometry(block)
-    n = block["planets"]
-    w_m = data["operating"]["mesh_frequency"]
-    origin = data["options"].get("backlash_origin", "center")
-    gate = data["options"].get("mesh_damping", "always")
-    lag_s, lag_r = parker_lin_lags(block)
-    meshes, rows = [], {}
-    for kind, lags, tmpl in (("sp", lag_s, block["sun_mesh"]), ("rp", lag_r, block["ring_mesh"])):
-        st = tmpl["stiffness"]
-        for j in range(1, n + 1):
-            planet = f"p{j}"
-            arms = ({"sun": r["sun"], planet: r["planet"], "carrier": -rc * math.cos(alpha)} if kind == "sp"
-                    else {planet: -r["planet"], "carrier": -rc * math.cos(alpha)})
-            lag = 2 * math.pi * float(lags[j - 1])
-
-            def kappa(t, lag=lag, terms=st["terms"]):
-                return 1.0 + sum(x["amplitude"] * (math.cos if x.get("kind", "cos") == "cos" else math.sin)(
-                    x["order"] * (w_m * t - lag) + x.get("phase", 0.0)) for x in terms)
-
-            meshes.append(Mesh(f"{kind}{j}", arms, st["mean"], tmpl["damping"], tmpl["backlash"], origin, gate, kappa))
-            rows[f"x_{kind}{j}"] = arms
-    inertia = block["inertia"]
-    m_s, m_p = inertia["sun"] / r["sun"] ** 2, inertia["planet"] / r["planet"] ** 2   # in u = r theta
-    k = block["sun_mesh"]["stiffness"]["mean"]
-    L = block["sun_mesh"]["backlash"]             # length_scale = half_backlash
-    assert data["options"]["length_scale"] == "half_backlash" and data["options"]["time_scale"] == "mesh"
-    return meshes, rows, L, math.sqrt(k / (m_s * m_p / (m_s + m_p))), k
 
 
 def _file(name: str) -> dict:
     return tomllib.loads(resolve(name).read_text(encoding="utf-8"))
 
 
-def _reference(data: dict):
-    if "planetary" in data:
-        return _planetary(data)
-    assert data["options"].get("time_scale", "mesh") == "mesh"
-    return _pair_train(data)
-
-
 def _check(system, data: dict, *, trials: int, seed: int):
     name = data["name"]
-    meshes, rows, L, w_ref, k = _reference(data)
+    meshes, rows, L, w_ref, k = file_meshes(data)
     bodies = sorted({n for m in meshes for n in m.arms})
     assert sorted(system.mesh_names) == sorted(m.name for m in meshes)
     order = [next(m for m in meshes if m.name == mesh) for mesh in system.mesh_names]
@@ -186,7 +89,7 @@ def test_the_reference_tells_a_wrong_phase_apart():
     system = gearsym.load_system("idler_train")
     data = _file("idler_train")
     data["meshes"]["m2"]["stiffness"]["terms"][0]["phase"] = 0.0
-    meshes, rows, L, w_ref, k = _pair_train(data)
+    meshes, rows, L, w_ref, k = pair_file_meshes(data)
     th, thd, t = {"pinion": 1e-4, "idler": -2e-4, "gear": 3e-4}, {"pinion": 0.0, "idler": 0.0, "gear": 0.0}, 1.1e-4
     y = [sum(a * th[n] for n, a in rows[q].items()) / L if not q.endswith("_d") else 0.0
          for q in system.state_names]
