@@ -216,7 +216,8 @@ class Chart:
     """A stability chart: the box, the loci, the labelled regions and the seeds they came from.
 
     ``region_map[iy, ix]`` is the region id of each raster cell (``-1``: a
-    wall or an unlabelled sliver), ``x``, ``y`` are ``(name, lo, hi)``.
+    wall or an unlabelled sliver), ``x``, ``y`` are ``(name, lo, hi)``;
+    ``meshes`` names the meshes of the regions' regimes (an impact-regime chart).
     """
 
     x: tuple[str, float, float]
@@ -226,6 +227,7 @@ class Chart:
     seeds: tuple[Seed, ...]
     region_map: np.ndarray = field(repr=False)
     complete: bool = True
+    meshes: tuple[str, ...] = ()
 
     def columns(self) -> list[str]:
         names = [self.x[0], self.y[0]]
@@ -631,7 +633,7 @@ def stability_chart(system: System, *, x: tuple[str, float, float], y: tuple[str
     except (KeyboardInterrupt, Interrupted):
         raise Interrupted(f"interrupted: {len(traced)} loci traced", partial=partial()) from None
     return Chart((xname, float(x[1]), float(x[2])), (yname, float(y[1]), float(y[2])), tuple(traced),
-                 tuple(regions), tuple(seeds), region_map, True)
+                 tuple(regions), tuple(seeds), region_map, True, system.mesh_names if chart.regimes else ())
 
 
 __all__ = ["ALIASES", "Chart", "ChartLocus", "ChartSettings", "Region", "Seed", "kinds_of", "regions_of",

@@ -182,14 +182,14 @@ def run_chart(args) -> int:
         if args.plot is not None and (chart.loci or chart.regions):
             from gearsym.plot.chart import plot_chart
 
-            writers.append(lambda: [plot_chart(chart, args.plot, title=model.title, meshes=system.mesh_names)])
+            writers.append(lambda: [plot_chart(chart, args.plot, title=model.title)])
         written = write_each(writers)
-        _summarise_chart(chart, system.mesh_names)   # after the files: a reader that closes standard output early loses nothing
+        _summarise_chart(chart)   # after the files: a reader that closes standard output early loses nothing
     return _finish(interrupted, written, f"{len(chart.loci)} loci", deferred,
                    asked=args.out is not None or args.plot is not None, empty="no locus traced", limits=limits)
 
 
-def _summarise_chart(chart, meshes=()) -> None:
+def _summarise_chart(chart) -> None:
     from gearsym.analysis.chart_regimes import probe_note, regime_text
 
     xname, yname = chart.x[0], chart.y[0]
@@ -201,7 +201,7 @@ def _summarise_chart(chart, meshes=()) -> None:
         say("no locus in the box (no seeding resonance curve met a bifurcation of the kinds asked for)")
     for r in chart.regions:
         say(f"region {r.id} ({r.cells} cells) at {xname} = {r.x:.6g}, {yname} = {r.y:.6g}: {r.label}"
-            + (f"; {regime_text(meshes, r.regimes)}" if r.regimes else "") + probe_note(r.regimes, r.probes))
+            + (f"; {regime_text(chart.meshes, r.regimes)}" if r.regimes else "") + probe_note(r.regimes, r.probes))
 
 
 # --- basins ----------------------------------------------------------------------------------------

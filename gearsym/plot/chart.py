@@ -50,13 +50,18 @@ def _shade_regimes(ax, chart, shown: set) -> None:
             shown.add(regime)
 
 
-def plot_chart(chart, path: str | Path, *, title: str = "", meshes=()) -> Path:
-    """Draw ``chart`` (a :class:`~gearsym.analysis.chart.Chart`) and save it to ``path`` (.png, .svg, .pdf).
-
-    ``meshes`` names the meshes of the regions' regimes (``System.mesh_names``) in their labels.
-    """
+def _region_text(chart, r) -> str:
+    """A region's label: its motion, and under it the regime of every mesh in an impact-regime chart."""
     from gearsym.analysis.chart_regimes import regime_text
 
+    if not r.regimes:
+        return r.label
+    meshes = getattr(chart, "meshes", ()) or [f"mesh {k + 1}" for k in range(len(r.regimes))]
+    return f"{r.label}\n{regime_text(meshes, r.regimes)}"
+
+
+def plot_chart(chart, path: str | Path, *, title: str = "") -> Path:
+    """Draw ``chart`` (a :class:`~gearsym.analysis.chart.Chart`) and save it to ``path`` (.png, .svg, .pdf)."""
     xname, x0, x1 = chart.x
     yname, y0, y1 = chart.y
     with paper_style():
@@ -81,9 +86,7 @@ def plot_chart(chart, path: str | Path, *, title: str = "", meshes=()) -> Path:
                 shown.add(p.label)
                 ax.annotate(name, (p.x, p.y), textcoords="offset points", xytext=(4, 4), fontsize=7)
         for r in chart.regions:
-            words = r.label + (f"\n{regime_text(meshes or [f'mesh {k + 1}' for k in range(len(r.regimes))], r.regimes)}"
-                               if r.regimes else "")
-            ax.text(r.x, r.y, words, fontsize=8, ha="center", va="center", style="italic",
+            ax.text(r.x, r.y, _region_text(chart, r), fontsize=8, ha="center", va="center", style="italic",
                     bbox=dict(boxstyle="round,pad=0.2", facecolor="white", edgecolor="0.7", linewidth=0.5))
         ax.set_xlim(min(x0, x1), max(x0, x1))
         ax.set_ylim(min(y0, y1), max(y0, y1))

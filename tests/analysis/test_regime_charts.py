@@ -128,3 +128,20 @@ def test_regime_probes_need_regimes_on_the_command_line(capsys):
                  "--regime-probes", "4"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "--regime-probes needs --regimes" in err[0]
+
+
+def test_each_cell_takes_the_regime_of_its_nearest_start_in_its_region():
+    from gearsym.analysis.chart import Chart, Region
+
+    # two regions side by side on a 4 x 4 raster of [0, 4] x [0, 4]; the left one's start is single-sided and its
+    # probe at the top double-sided, the right one has no regime (a divergent start)
+    region_map = np.array([[0, 0, 1, 1]] * 4)
+    left = Region(0, 1.0, 0.5, "period-1", 1, "", 8, True, ("single-sided",), np.zeros(2), 1.0,
+                  ((1.0, 3.5, ("double-sided",)),))
+    right = Region(1, 3.0, 2.0, "divergent", 0, "", 8)
+    chart = Chart(("omega", 0.0, 4.0), ("F1", 0.0, 4.0), (), (left, right), (), region_map, True, ("m",))
+    from gearsym.analysis.chart_regimes import regime_cells
+
+    codes = regime_cells(chart)
+    assert codes[:, 2:].tolist() == [[-1, -1]] * 4
+    assert codes[:, :2].tolist() == [[1, 1], [1, 1], [2, 2], [2, 2]]   # rows 0, 1 nearer y = 0.5; rows 2, 3 nearer 3.5
