@@ -1,4 +1,4 @@
-"""Stability charts: every fold, period-doubling and Neimark-Sacker locus in a box of two parameters.
+"""Stability charts: every fold, period-doubling, Neimark-Sacker and grazing locus in a box of two parameters.
 
 The chart of ``system`` over ``x in [a, b]``, ``y in [c, d]`` is built in
 four steps:
@@ -7,7 +7,9 @@ four steps:
    (:func:`~gearsym.analysis.continuation.resonance_curve`, with the
    period-doubled branches of ``subharmonics``) at ``seeds`` values of ``y``
    spread inside ``[c, d]``. Their fold, period-doubling and Neimark-Sacker
-   points are the seeds; a labelled point whose multipliers do not show the
+   points are the seeds, and their grazing points when ``grazing`` is among
+   the kinds (one locus per orbit that touches several surfaces at once); a
+   labelled point whose multipliers do not show the
    bifurcation (a doubled branch closing at its parent's period doubling,
    where the doubled orbit has a multiplier at +1) is dropped.
 2. **Loci.** Each seed is continued both ways in ``(x, y)``
@@ -26,7 +28,9 @@ four steps:
    (:func:`gearsym.analysis.basins.settle`, which uses the sweep's
    classification and Lyapunov exponent). Where several attractors coexist
    the label is that of the one reached from ``y0``. The starts run through
-   :class:`~gearsym.engine.executor.Executor`.
+   :class:`~gearsym.engine.executor.Executor`. With
+   ``ChartSettings(regimes=True)`` each start's motion is also measured per
+   mesh (:mod:`gearsym.analysis.chart_regimes`): an impact-regime chart.
 """
 
 from __future__ import annotations
