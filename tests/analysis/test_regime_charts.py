@@ -145,3 +145,20 @@ def test_each_cell_takes_the_regime_of_its_nearest_start_in_its_region():
     codes = regime_cells(chart)
     assert codes[:, 2:].tolist() == [[-1, -1]] * 4
     assert codes[:, :2].tolist() == [[1, 1], [1, 1], [2, 2], [2, 2]]   # rows 0, 1 nearer y = 0.5; rows 2, 3 nearer 3.5
+
+
+def test_a_chart_of_an_ode_model_draws_its_grazing_locus_on_the_closed_form():
+    # generic: a kind = "ode" model with switching surfaces (no meshes, so no regimes): the forced dead-zone
+    # oscillator x'' + 2 zeta x' + f(x) = Fm + F cos(w t) is linear in contact, x - b = Fm + A cos(.) with
+    # A = F / |1 - w^2 + 2 i zeta w|, and grazes the drive surface x = b where F = Fm |1 - w^2 + 2 i zeta w|
+    system = gearsym.load_system(str(ODE / "deadzone_oscillator.toml"))
+    chart = stability_chart(system, x=("omega", 1.55, 1.75), y=("F", 0.15, 0.2), loci=["grazing"],
+                            settings=Settings(steps=STEPS),
+                            chart=ChartSettings(seeds=1, subharmonics=(), resolution=8, transient=20, record=8,
+                                                lyapunov_periods=0))
+    p = system.params
+    assert [L.label for L in chart.loci] == ["grazing h_drive"]
+    points = chart.loci[0].points
+    assert len(points) >= 3 and {points[0].y, points[-1].y} == {0.15, 0.2}   # across the box
+    for q in points:
+        assert q.y == pytest.approx(p["Fm"] * abs(1 - q.x**2 + 2j * p["zeta"] * q.x), rel=1e-6), q
