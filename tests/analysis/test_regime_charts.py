@@ -147,6 +147,19 @@ def test_each_cell_takes_the_regime_of_its_nearest_start_in_its_region():
     assert codes[:, :2].tolist() == [[1, 1], [1, 1], [2, 2], [2, 2]]   # rows 0, 1 nearer y = 0.5; rows 2, 3 nearer 3.5
 
 
+def test_an_ode_model_grazing_locus_point_is_on_the_closed_form():
+    # generic, cheap: the dead-zone oscillator below, its locus read at two values of omega
+    system = gearsym.load_system(str(ODE / "deadzone_oscillator.toml"))
+    p = system.params
+    for w in (1.6, 1.8):
+        F = p["Fm"] * abs(1 - w**2 + 2j * p["zeta"] * w)
+        Z = 0.97 * F / (1 - w**2 + 2j * p["zeta"] * w)       # the linear orbit just inside the no-impact side
+        P = locus_point(system, kind="grazing", x="F", y="omega", start=(0.97 * F, w), surface="h_drive",
+                        state=[p["b"] + p["Fm"] + Z.real, (1j * w * Z).real], settings=Settings(steps=256))
+        assert P.x == pytest.approx(F, rel=1e-6), w
+
+
+@pytest.mark.slow
 def test_a_chart_of_an_ode_model_draws_its_grazing_locus_on_the_closed_form():
     # generic: a kind = "ode" model with switching surfaces (no meshes, so no regimes): the forced dead-zone
     # oscillator x'' + 2 zeta x' + f(x) = Fm + F cos(w t) is linear in contact, x - b = Fm + A cos(.) with
