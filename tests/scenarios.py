@@ -7,6 +7,7 @@ Many tests use these. Values come from the source papers (via
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 from collections.abc import Callable
 import signal
 from contextlib import contextmanager
@@ -752,3 +753,201 @@ def pair_train_newton_euler(data: dict, model: DerivedModel) -> NewtonEuler:
 
     inertia = {n: _value(e["J"]) for n, e in data["inertias"].items()}
     return NewtonEuler(inertia, elements, external, rows)
+
+
+def planetary_geometry(block):
+    """A planetary block's teeth, base radii, the planets' centre distance and the pressure angle."""
+    zs, zr, zp = block["teeth"]["sun"], block["teeth"]["ring"], block["teeth"]["planet"]
+    m, alpha = block["module"], math.radians(block["pressure_angle"])
+    r = {"sun": 0.5 * m * zs * math.cos(alpha), "ring": 0.5 * m * zr * math.cos(alpha),
+         "planet": 0.5 * m * zp * math.cos(alpha)}
+    rc = 0.5 * m * (zs + zp)        # the planets' centre distance, at the generating pressure angle
+    return (zs, zr, zp), r, rc, alpha
+
+
+def parker_lin_lags(block):
+    """Parker & Lin (2004): gamma_sn = frac(Z_s psi_n/2pi), gamma_rn = frac(gamma_rs - Z_r psi_n/2pi)."""
+    (zs, zr, _), _, _, _ = planetary_geometry(block)
+    n = block["planets"]
+    psi = [Fraction(360 * j, n) for j in range(n)]
+    gamma_rs = Fraction(str(block.get("ring_phase", 0.0)))
+    return ([(zs * p / 360) % 1 for p in psi], [(gamma_rs - zr * p / 360) % 1 for p in psi])
+
+
+def one_mesh_law(name: str, p: dict):
+    """(field of a region, surfaces (drive, back)) of a one-mesh model's equations, written here: Kahraman & Singh's
+    SDOF pair in its DTE (the file's comment), Aihara & Sakamoto's model A (``x'' = c1 (T - kappa f(x - e) - 2 zeta
+    (x' - e'))``, c1 = 1/2)."""
+    w = p["omega"]
+    if name == "kahraman_sdof":
+        def kappa(t):
+            return 1 + p["ka1"] * math.cos(w * t) + p["ka2"] * math.cos(2 * w * t) + p["ka3"] * math.cos(3 * w * t)
+
+        def forcing(t):
+            return sum(p[f"F{j}"] * (j * w) ** 2 * math.cos(j * w * t + p[f"phi_e{j}"]) for j in (1, 2, 3))
+
+        def field(region):
+            def f(t, y):
+                u, v = y
+                spring = {1: u - 1, 0: 0.0, -1: u + 1}[region]
+                return [v, p["Fm"] + forcing(t) - kappa(t) * spring - 2 * p["zeta"] * v]
+            return f
+
+        return field, (lambda t, y: y[0] - 1, lambda t, y: y[0] + 1)
+
+    def e(t):
+        return p["ea"] * math.cos(w * t + p["phi_e"])
+
+    def de(t):
+        return -p["ea"] * w * math.sin(w * t + p["phi_e"])
+
+    def field(region):
+        def f(t, y):
+            x, v = y
+            d = x - e(t)
+            spring = {1: d, 0: 0.0, -1: d + 2 * p["eta"]}[region]
+            return [v, 0.5 * (p["T"] - (1 + p["ka"] * math.sin(w * t)) * spring - 2 * p["zeta"] * (v - de(t)))]
+        return f
+
+    return field, (lambda t, y: y[0] - e(t), lambda t, y: y[0] - e(t) + 2 * p["eta"])
+
+
+def scipy_contacts(name: str, p: dict, y0, t0: float, t1: float, *, max_events: int = 100000):
+    """``(separations, back contacts, contact states visited, end state)`` of the one-mesh model ``name``
+    (``kahraman_sdof`` or ``neither_shaft``) at parameters ``p`` from ``(t0, y0)`` to ``t1``: scipy's DOP853, one
+    contact region at a time, each region's field until a terminal event on one of its boundaries."""
+    from scipy.integrate import solve_ivp
+
+    field, (h_drive, h_back) = one_mesh_law(name, p)
+    y = np.array(y0, dtype=float)
+    t, T = float(t0), float(t1)
+    region = 1 if h_drive(t, y) >= 0 else (-1 if h_back(t, y) < 0 else 0)
+    separations = back = 0
+    visited = {region}
+    for _ in range(max_events):
+        events = []
+        if region == 1:
+            events.append(("separation", h_drive, -1))
+        elif region == 0:
+            events += [("drive", h_drive, 1), ("back", h_back, -1)]
+        else:
+            events.append(("leave back", h_back, 1))
+        fns = []
+        for _, h, direction in events:
+            def fn(tt, yy, h=h):
+                return h(tt, yy)
+            fn.terminal, fn.direction = True, direction
+            fns.append(fn)
+        sol = solve_ivp(field(region), (t, T), y, method="DOP853", rtol=1e-11, atol=1e-12, events=fns)
+        hit = [(sol.t_events[k][0], k) for k in range(len(fns)) if len(sol.t_events[k])]
+        if not hit:
+            y = sol.y[:, -1]
+            break
+        t, k = min(hit)
+        y = sol.y_events[k][0]
+        kind = events[k][0]
+        if kind == "separation":
+            separations, region = separations + 1, 0
+        elif kind == "drive":
+            region = 1
+        elif kind == "back":
+            back, region = back + 1, -1
+        else:
+            region = 0
+        visited.add(region)
+    return separations, back, visited, y
+
+
+class FileMesh:
+    """One mesh of the reference: arms (body -> coefficient), mean stiffness, damping, half-backlash, the
+    stiffness shape ``kappa(t)`` and the error ``(e(t), e'(t))``."""
+
+    def __init__(self, name, arms, k, c, b, origin, gate, kappa, error=None):
+        self.name, self.arms, self.k, self.c, self.b = name, arms, k, c, b
+        self.origin, self.gate, self.kappa = origin, gate, kappa
+        self.error = error or (lambda t: (0.0, 0.0))
+
+    def deflection(self, th, thd, t):
+        e, de = self.error(t)
+        return (sum(a * th[n] for n, a in self.arms.items()) - e, sum(a * thd[n] for n, a in self.arms.items()) - de)
+
+    def force(self, th, thd, t):
+        d, dd = self.deflection(th, thd, t)
+        region = contact_region(d, self.b, self.origin)
+        gate = 0.0 if self.gate == "contact" and region == "free" else 1.0
+        return self.k * self.kappa(t) * backlash_value(d, self.b, self.origin) + self.c * gate * dd, d, region
+
+
+def pair_file_meshes(data: dict):
+    """(meshes, coordinate rows, L, omega_ref, k_ref) of a train of pair meshes, from its file."""
+    opts = data.get("options", {})
+    origin, gate = opts.get("backlash_origin", "center"), opts.get("mesh_damping", "always")
+    speeds = tree_speeds(data, data["drive"]["inertia"])
+    w_m = _value(data["operating"]["mesh_frequency"])
+    names = list(data["meshes"])
+    ref = data["meshes"][names[0]]               # the file's first mesh is the reference (its frequency is w_m)
+    meshes, rows = [], {}
+    for name, m in data["meshes"].items():
+        ra, rb = pair_radii(m)
+        if name == names[0]:
+            w = w_m
+        elif "frequency_ratio" in m:
+            w = w_m * _value(m["frequency_ratio"])
+        else:                                    # teeth times speed: the meshing frequency of the gears' speeds
+            w = w_m * m["teeth_a"] * abs(speeds[m["a"]]) / (ref["teeth_a"] * abs(speeds[ref["a"]]))
+        arms = {m["a"]: ra, m["b"]: -rb}
+        st = m["stiffness"]
+        meshes.append(FileMesh(name, arms, _value(st["mean"]), _value(m["damping"]), _value(m["backlash"]), origin,
+                           m.get("damping_gate", gate), harmonic_series(st.get("terms", []), w),
+                           error_series(m["error"], w) if "error" in m else None))
+        rows[f"x_{name}"] = arms
+    ra, rb = pair_radii(ref)
+    Ja, Jb = _value(data["inertias"][ref["a"]]["J"]), _value(data["inertias"][ref["b"]]["J"])
+    k = _value(ref["stiffness"]["mean"])
+    m_e = Ja * Jb / (Ja * rb**2 + Jb * ra**2)
+    L = {"half_backlash": _value(ref["backlash"]),
+         "static_deflection": _value(data["drive"]["torque"]) / (k * ra)}[opts["length_scale"]]
+    return meshes, rows, L, math.sqrt(k / m_e), k
+
+
+def planetary_file_meshes(data: dict):
+    """(meshes, coordinate rows, L, omega_ref, k_ref) of the planetary file (ring fixed, sun in, carrier out)."""
+    block = data["planetary"][0]
+    _, r, rc, alpha = planetary_geometry(block)
+    n = block["planets"]
+    w_m = data["operating"]["mesh_frequency"]
+    origin = data["options"].get("backlash_origin", "center")
+    gate = data["options"].get("mesh_damping", "always")
+    lag_s, lag_r = parker_lin_lags(block)
+    meshes, rows = [], {}
+    for kind, lags, tmpl in (("sp", lag_s, block["sun_mesh"]), ("rp", lag_r, block["ring_mesh"])):
+        st = tmpl["stiffness"]
+        for j in range(1, n + 1):
+            planet = f"p{j}"
+            arms = ({"sun": r["sun"], planet: r["planet"], "carrier": -rc * math.cos(alpha)} if kind == "sp"
+                    else {planet: -r["planet"], "carrier": -rc * math.cos(alpha)})
+            lag = 2 * math.pi * float(lags[j - 1])
+
+            def kappa(t, lag=lag, terms=st["terms"]):
+                return 1.0 + sum(x["amplitude"] * (math.cos if x.get("kind", "cos") == "cos" else math.sin)(
+                    x["order"] * (w_m * t - lag) + x.get("phase", 0.0)) for x in terms)
+
+            meshes.append(FileMesh(f"{kind}{j}", arms, st["mean"], tmpl["damping"], tmpl["backlash"], origin, gate, kappa))
+            rows[f"x_{kind}{j}"] = arms
+    inertia = block["inertia"]
+    m_s, m_p = inertia["sun"] / r["sun"] ** 2, inertia["planet"] / r["planet"] ** 2   # in u = r theta
+    k = block["sun_mesh"]["stiffness"]["mean"]
+    L = block["sun_mesh"]["backlash"]             # length_scale = half_backlash
+    assert data["options"]["length_scale"] == "half_backlash" and data["options"]["time_scale"] == "mesh"
+    return meshes, rows, L, math.sqrt(k / (m_s * m_p / (m_s + m_p))), k
+
+
+def file_meshes(data: dict):
+    """``(meshes, coordinate rows, L, omega_ref, k_ref)`` of a train's model file (``tomllib``-read): each mesh's
+    force law (:class:`FileMesh`), each mesh coordinate as ``{body: coefficient}``, the length scale, the time
+    scale's frequency and the reference mesh's stiffness, all from the file (a pair train or one planetary set,
+    ``time_scale = mesh``)."""
+    if "planetary" in data:
+        return planetary_file_meshes(data)
+    assert data["options"].get("time_scale", "mesh") == "mesh"
+    return pair_file_meshes(data)
