@@ -39,7 +39,7 @@ import json
 from dataclasses import dataclass
 from enum import IntEnum
 
-ABI_VERSION: int = 8
+ABI_VERSION: int = 9
 """The ABI version this gearsym expects from a model table and its integrators."""
 
 

@@ -1,6 +1,6 @@
 /* The C ABI between a generated gearsym model and the integrators.
  *
- * Generated from gearsym/abi.py (ABI version 8); do not edit. Every build
+ * Generated from gearsym/abi.py (ABI version 9); do not edit. Every build
  * renders it afresh from that definition; `gearsym generate` writes the copy
  * committed as generated/gearsym_model.h, which `gearsym generate --check`
  * keeps current.
@@ -27,8 +27,8 @@
 #ifndef GEARSYM_MODEL_H
 #define GEARSYM_MODEL_H
 
-#define GS_ABI_VERSION 8
-#define GS_ABI_FINGERPRINT "8:aef87427a032db265c21ce72f85461ec65e8602e63a6e94ffb249e3e3f5c6e58"
+#define GS_ABI_VERSION 9
+#define GS_ABI_FINGERPRINT "9:4921b08457bf323e697d46b78d70d7941b875a0aa6493d215fb05b3a888c03dc"
 
 /* how an integration ends: the integrators' return codes */
 #define GS_OK 0  /* ok */

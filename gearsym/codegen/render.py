@@ -68,6 +68,48 @@ def c_comment(text: str) -> str:
     return text.replace("*/", "* /").replace("/*", "/ *")
 
 
+_LANE_ARRAYS = {"y": "_Y", "p": "_P", "ex": "_EX", "side": "_S", "f": "_F"}
+_LANE_ENTRY = re.compile(r"(?<![A-Za-z0-9_])_(y|p|ex|side|f)\[(\d+)\]")
+
+
+def lane_code(text: str) -> str:
+    """C code of one lane of the lane functions (``gs_field_lanes``): each entry ``_y[i]``, ``_p[i]``, ``_ex[i]``,
+    ``_side[i]`` or ``_f[i]`` of the scalar functions' arrays read as lane ``_l``'s entry of the structure of
+    arrays (``_Y[i * GS_LW + _l]`` ...); nothing else changes.
+
+    Examples
+    --------
+    >>> lane_code("_side[1] < 0 ? x_p[2] + _p[10] : _ex[0]")
+    '_S[1 * GS_LW + _l] < 0 ? x_p[2] + _P[10 * GS_LW + _l] : _EX[0 * GS_LW + _l]'
+    """
+    return _LANE_ENTRY.sub(lambda m: f"{_LANE_ARRAYS[m[1]]}[{m[2]} * GS_LW + _l]", str(text))
+
+
+_LANE_VECTOR = re.compile(r"(?<![A-Za-z0-9_])_(y|p|ex|f)\[(\d+)\]")
+_NOT_VECTOR = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\s*\(|[?<>!&|]|(?<![A-Za-z0-9_])_side\[")
+
+
+def lane_vector_code(text: str) -> str:
+    """C code of the vector lane functions: ``_y[i]`` (``_p``, ``_ex``, ``_f``) read as the vector of lanes ``_c``
+    and ``_c + 1``, ``gs_lload(_Y + i * GS_LW + _c)``.
+
+    Examples
+    --------
+    >>> lane_vector_code("-_ex[1] + x_m*_p[2]")
+    '-gs_lload(_EX + 1 * GS_LW + _c) + x_m*gs_lload(_P + 2 * GS_LW + _c)'
+    """
+    return _LANE_VECTOR.sub(lambda m: f"gs_lload({_LANE_ARRAYS[m[1]]} + {m[2]} * GS_LW + _c)", str(text))
+
+
+def lanes_vectorise(context: dict) -> bool:
+    """Whether a model's lane functions can be written on vectors: its field's and rates' statements are plain
+    arithmetic of names and numbers (no call, no comparison or condition, no side read in a statement; the
+    mesh laws' sides are selected apart from them)."""
+    codes = [c for _, c in context["law_statements"] + context["shared"] + context["switching"]
+             + context["switching_grad"]] + context["rhs_out"] + context["switching_out"] + context["switching_rates"]
+    return not any(_NOT_VECTOR.search(str(c)) for c in codes)
+
+
 def py_comment(text: str) -> str:
     """``text`` safe after ``#``: one line."""
     return " ".join(str(text).split())
@@ -84,6 +126,8 @@ def _environment(directory: Path | None = None) -> jinja2.Environment:
     env.filters["fence"] = fence
     env.filters["c_comment"] = c_comment
     env.filters["py_comment"] = py_comment
+    env.filters["lane"] = lane_code
+    env.filters["lane_vector"] = lane_vector_code
     return env
 
 
@@ -214,10 +258,11 @@ def _render(model, chunk_ops: int, template_dir: Path | None) -> CodeBundle:
     names = json.dumps({"state": list(kernel.state_names), "param": list(kernel.param_names),
                         "derived": list(kernel.derived_names), "switching": list(kernel.switching_names),
                         "mesh": [law.name for law in kernel.laws], "ratios": [str(r) for r in kernel.ratios]})
+    c_context = _context(kernel, c_code)
     files = {
         "model.c": env.get_template("c/model.c.j2").render(
             k=kernel, header=header, names_json=names.replace('"', '\\"'), harmonic_table=HARMONIC_TABLE,
-            **_context(kernel, c_code)),
+            lane_vector=lanes_vectorise(c_context), **c_context),
         "model.py": env.get_template("python/model.py.j2").render(k=kernel, header=header, **_context(kernel, py_code)),
         "README.md": env.get_template("md/README.md.j2").render(k=kernel, header=header,
                                                                 equations_text=model.text()),

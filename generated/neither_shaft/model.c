@@ -170,6 +170,82 @@ GS_HOT_FN void gs_rates(double t, const double *_y, const double *_p, const doub
     (void)_y; (void)_f; (void)_r; (void)_ex;
 }
 
+#ifdef GS_LW
+/* The lanes: GS_LW integrations at once (templates/c/unit.c defines GS_LW; the integrators' lockstep glide calls
+ * these). Structure of arrays: entry i of lane l at [i * GS_LW + l] of the times _T, states _Y, parameters and
+ * derived constants _P, excitations _EX and sides _S (+1.0 or -1.0). Each lane computes gs_field's (gs_rates')
+ * statements in gs_field's order with the sides' branches written as selects, so each lane's numbers are
+ * gs_field's to the bit, and the loop over the lanes has no branch for the compiler to keep it from
+ * vectorising. */
+#define GS_N_P 7
+#define GS_N_EX 4
+#define GS_N_EXCITE 4
+#include <string.h>
+
+/* This model's lane functions are written on vectors of two lanes (GCC's and Clang's vector extension, the
+ * SSE2 / NEON width: each operation is the two lanes' IEEE operations side by side, so the same bits as one
+ * lane at a time), GS_LW / 2 of them in turn; the sides' branches are bit selects. */
+typedef double gs_lv __attribute__((vector_size(16)));
+typedef long long gs_lm __attribute__((vector_size(16)));
+GS_HOT_FN gs_lv gs_lload(const double *_a) { gs_lv _v; memcpy(&_v, _a, sizeof _v); return _v; }
+GS_HOT_FN void gs_lstore(double *_a, gs_lv _v) { memcpy(_a, &_v, sizeof _v); }
+GS_HOT_FN gs_lv gs_lsel(gs_lm _m, gs_lv _a, gs_lv _b) { return (gs_lv)((_m & (gs_lm)_a) | (~_m & (gs_lm)_b)); }
+
+/* field_lanes: F of every lane into _DY */
+GS_HOT_FN void gs_field_lanes(const double *_T, const double *_Y, const double *_P, const double *_EX,
+                              const double *_S, double *_DY)
+{
+    for (int _c = 0; _c < GS_LW; _c += 2) {
+    const gs_lv t = gs_lload(_T + _c), _lzero = {0}, _lone = _lzero + 1.0;
+    const gs_lv x_m = gs_lload(_Y + 0 * GS_LW + _c);
+    const gs_lv x_m_d = gs_lload(_Y + 1 * GS_LW + _c);
+    const gs_lv zeta = gs_lload(_P + 1 * GS_LW + _c);
+    const gs_lv eta = gs_lload(_P + 2 * GS_LW + _c);
+    const gs_lv T = gs_lload(_P + 6 * GS_LW + _c);
+    const gs_lv kappa_m = gs_lload(_EX + 0 * GS_LW + _c);
+    const gs_lv e_m = gs_lload(_EX + 1 * GS_LW + _c);
+    const gs_lv de_m = gs_lload(_EX + 2 * GS_LW + _c);
+    const gs_lv _delta_m = (-e_m + x_m) - _lzero;
+    const gs_lv _b_m = (eta) - _lzero;
+    /* mesh m: gs_field's branches as selects (the same values) */
+    const gs_lm _drive_m = gs_lload(_S + 0 * GS_LW + _c) > 0.0, _back_m = gs_lload(_S + 1 * GS_LW + _c) < 0.0;
+    const gs_lv _f_m = gs_lsel(_drive_m, _delta_m, gs_lsel(_back_m, _delta_m + 2.0 * _b_m, _lzero));
+    const gs_lv _df_m = gs_lsel(_drive_m | _back_m, _lone, _lzero);
+    const gs_lv _g_m = gs_lsel(_drive_m | _back_m, _lone, _lone);
+    (void)_df_m; (void)_g_m;
+    const gs_lv _force_m = (_f_m*kappa_m - 2*_g_m*zeta*(de_m - x_m_d)) - _lzero;
+    gs_lstore(_DY + 0 * GS_LW + _c, (x_m_d) - _lzero);
+    gs_lstore(_DY + 1 * GS_LW + _c, ((1.0/2.0)*T - 1.0/2.0*_force_m) - _lzero);
+    (void)t; (void)_lone;
+    }
+    (void)_Y; (void)_P; (void)_EX; (void)_S;
+}
+
+/* rates_lanes: h (into _H) and its rate along the field _F (into _R) of every lane, as gs_rates */
+GS_HOT_FN void gs_rates_lanes(const double *_T, const double *_Y, const double *_P, const double *_EX,
+                              const double *_F, double *_H, double *_R)
+{
+    for (int _c = 0; _c < GS_LW; _c += 2) {
+    const gs_lv t = gs_lload(_T + _c), _lzero = {0};
+    {
+        const gs_lv x_m = gs_lload(_Y + 0 * GS_LW + _c);
+        const gs_lv eta = gs_lload(_P + 2 * GS_LW + _c);
+        const gs_lv e_m = gs_lload(_EX + 1 * GS_LW + _c);
+        gs_lstore(_H + 0 * GS_LW + _c, (-e_m + x_m) - _lzero);
+        gs_lstore(_H + 1 * GS_LW + _c, (-e_m + 2*eta + x_m) - _lzero);
+    }
+    {
+        const gs_lv de_m = gs_lload(_EX + 2 * GS_LW + _c);
+        const gs_lv _u0 = (-de_m) - _lzero;
+        gs_lstore(_R + 0 * GS_LW + _c, (_u0 + gs_lload(_F + 0 * GS_LW + _c)) - _lzero);
+        gs_lstore(_R + 1 * GS_LW + _c, (_u0 + gs_lload(_F + 0 * GS_LW + _c)) - _lzero);
+    }
+    (void)t;
+    }
+    (void)_Y; (void)_P; (void)_EX; (void)_F; (void)_H; (void)_R;
+}
+#endif
+
 static double gs_period(const double *_p)
 {
     const double omega = _p[0];

@@ -554,6 +554,220 @@ GS_HOT_FN void gs_rates(double t, const double *_y, const double *_p, const doub
     (void)_y; (void)_f; (void)_r; (void)_ex;
 }
 
+#ifdef GS_LW
+/* The lanes: GS_LW integrations at once (templates/c/unit.c defines GS_LW; the integrators' lockstep glide calls
+ * these). Structure of arrays: entry i of lane l at [i * GS_LW + l] of the times _T, states _Y, parameters and
+ * derived constants _P, excitations _EX and sides _S (+1.0 or -1.0). Each lane computes gs_field's (gs_rates')
+ * statements in gs_field's order with the sides' branches written as selects, so each lane's numbers are
+ * gs_field's to the bit, and the loop over the lanes has no branch for the compiler to keep it from
+ * vectorising. */
+#define GS_N_P 23
+#define GS_N_EX 8
+#define GS_N_EXCITE 8
+#include <string.h>
+
+/* This model's lane functions are written on vectors of two lanes (GCC's and Clang's vector extension, the
+ * SSE2 / NEON width: each operation is the two lanes' IEEE operations side by side, so the same bits as one
+ * lane at a time), GS_LW / 2 of them in turn; the sides' branches are bit selects. */
+typedef double gs_lv __attribute__((vector_size(16)));
+typedef long long gs_lm __attribute__((vector_size(16)));
+GS_HOT_FN gs_lv gs_lload(const double *_a) { gs_lv _v; memcpy(&_v, _a, sizeof _v); return _v; }
+GS_HOT_FN void gs_lstore(double *_a, gs_lv _v) { memcpy(_a, &_v, sizeof _v); }
+GS_HOT_FN gs_lv gs_lsel(gs_lm _m, gs_lv _a, gs_lv _b) { return (gs_lv)((_m & (gs_lm)_a) | (~_m & (gs_lm)_b)); }
+
+/* field_lanes: F of every lane into _DY */
+GS_HOT_FN void gs_field_lanes(const double *_T, const double *_Y, const double *_P, const double *_EX,
+                              const double *_S, double *_DY)
+{
+    for (int _c = 0; _c < GS_LW; _c += 2) {
+    const gs_lv t = gs_lload(_T + _c), _lzero = {0}, _lone = _lzero + 1.0;
+    const gs_lv x_sp1 = gs_lload(_Y + 0 * GS_LW + _c);
+    const gs_lv x_sp1_d = gs_lload(_Y + 1 * GS_LW + _c);
+    const gs_lv x_sp2 = gs_lload(_Y + 2 * GS_LW + _c);
+    const gs_lv x_sp2_d = gs_lload(_Y + 3 * GS_LW + _c);
+    const gs_lv x_sp3 = gs_lload(_Y + 4 * GS_LW + _c);
+    const gs_lv x_sp3_d = gs_lload(_Y + 5 * GS_LW + _c);
+    const gs_lv x_sp4 = gs_lload(_Y + 6 * GS_LW + _c);
+    const gs_lv x_sp4_d = gs_lload(_Y + 7 * GS_LW + _c);
+    const gs_lv x_rp1 = gs_lload(_Y + 8 * GS_LW + _c);
+    const gs_lv x_rp1_d = gs_lload(_Y + 9 * GS_LW + _c);
+    const gs_lv zeta = gs_lload(_P + 3 * GS_LW + _c);
+    const gs_lv eta_rp = gs_lload(_P + 8 * GS_LW + _c);
+    const gs_lv _k0 = gs_lload(_P + 12 * GS_LW + _c);
+    const gs_lv _k1 = gs_lload(_P + 13 * GS_LW + _c);
+    const gs_lv _k2 = gs_lload(_P + 14 * GS_LW + _c);
+    const gs_lv _k3 = gs_lload(_P + 15 * GS_LW + _c);
+    const gs_lv _k4 = gs_lload(_P + 16 * GS_LW + _c);
+    const gs_lv _k5 = gs_lload(_P + 17 * GS_LW + _c);
+    const gs_lv _k6 = gs_lload(_P + 18 * GS_LW + _c);
+    const gs_lv _k7 = gs_lload(_P + 19 * GS_LW + _c);
+    const gs_lv _k8 = gs_lload(_P + 20 * GS_LW + _c);
+    const gs_lv _k9 = gs_lload(_P + 21 * GS_LW + _c);
+    const gs_lv _k10 = gs_lload(_P + 22 * GS_LW + _c);
+    const gs_lv kappa_sp1 = gs_lload(_EX + 0 * GS_LW + _c);
+    const gs_lv kappa_sp2 = gs_lload(_EX + 1 * GS_LW + _c);
+    const gs_lv kappa_sp3 = gs_lload(_EX + 2 * GS_LW + _c);
+    const gs_lv kappa_sp4 = gs_lload(_EX + 3 * GS_LW + _c);
+    const gs_lv kappa_rp1 = gs_lload(_EX + 4 * GS_LW + _c);
+    const gs_lv kappa_rp2 = gs_lload(_EX + 5 * GS_LW + _c);
+    const gs_lv kappa_rp3 = gs_lload(_EX + 6 * GS_LW + _c);
+    const gs_lv kappa_rp4 = gs_lload(_EX + 7 * GS_LW + _c);
+    const gs_lv _delta_sp1 = (x_sp1) - _lzero;
+    const gs_lv _b_sp1 = (1) - _lzero;
+    const gs_lv _delta_sp2 = (x_sp2) - _lzero;
+    const gs_lv _b_sp2 = (1) - _lzero;
+    const gs_lv _delta_sp3 = (x_sp3) - _lzero;
+    const gs_lv _b_sp3 = (1) - _lzero;
+    const gs_lv _delta_sp4 = (x_sp4) - _lzero;
+    const gs_lv _b_sp4 = (1) - _lzero;
+    const gs_lv _delta_rp1 = (x_rp1) - _lzero;
+    const gs_lv _b_rp1 = (eta_rp) - _lzero;
+    const gs_lv _delta_rp2 = (x_rp1 + x_sp1 - x_sp2) - _lzero;
+    const gs_lv _b_rp2 = (eta_rp) - _lzero;
+    const gs_lv _delta_rp3 = (x_rp1 + x_sp1 - x_sp3) - _lzero;
+    const gs_lv _b_rp3 = (eta_rp) - _lzero;
+    const gs_lv _delta_rp4 = (x_rp1 + x_sp1 - x_sp4) - _lzero;
+    const gs_lv _b_rp4 = (eta_rp) - _lzero;
+    /* mesh sp1: gs_field's branches as selects (the same values) */
+    const gs_lm _drive_sp1 = gs_lload(_S + 0 * GS_LW + _c) > 0.0, _back_sp1 = gs_lload(_S + 1 * GS_LW + _c) < 0.0;
+    const gs_lv _f_sp1 = gs_lsel(_drive_sp1, _delta_sp1 - _b_sp1, gs_lsel(_back_sp1, _delta_sp1 + _b_sp1, _lzero));
+    const gs_lv _df_sp1 = gs_lsel(_drive_sp1 | _back_sp1, _lone, _lzero);
+    const gs_lv _g_sp1 = gs_lsel(_drive_sp1 | _back_sp1, _lone, _lone);
+    (void)_df_sp1; (void)_g_sp1;
+    /* mesh sp2: gs_field's branches as selects (the same values) */
+    const gs_lm _drive_sp2 = gs_lload(_S + 2 * GS_LW + _c) > 0.0, _back_sp2 = gs_lload(_S + 3 * GS_LW + _c) < 0.0;
+    const gs_lv _f_sp2 = gs_lsel(_drive_sp2, _delta_sp2 - _b_sp2, gs_lsel(_back_sp2, _delta_sp2 + _b_sp2, _lzero));
+    const gs_lv _df_sp2 = gs_lsel(_drive_sp2 | _back_sp2, _lone, _lzero);
+    const gs_lv _g_sp2 = gs_lsel(_drive_sp2 | _back_sp2, _lone, _lone);
+    (void)_df_sp2; (void)_g_sp2;
+    /* mesh sp3: gs_field's branches as selects (the same values) */
+    const gs_lm _drive_sp3 = gs_lload(_S + 4 * GS_LW + _c) > 0.0, _back_sp3 = gs_lload(_S + 5 * GS_LW + _c) < 0.0;
+    const gs_lv _f_sp3 = gs_lsel(_drive_sp3, _delta_sp3 - _b_sp3, gs_lsel(_back_sp3, _delta_sp3 + _b_sp3, _lzero));
+    const gs_lv _df_sp3 = gs_lsel(_drive_sp3 | _back_sp3, _lone, _lzero);
+    const gs_lv _g_sp3 = gs_lsel(_drive_sp3 | _back_sp3, _lone, _lone);
+    (void)_df_sp3; (void)_g_sp3;
+    /* mesh sp4: gs_field's branches as selects (the same values) */
+    const gs_lm _drive_sp4 = gs_lload(_S + 6 * GS_LW + _c) > 0.0, _back_sp4 = gs_lload(_S + 7 * GS_LW + _c) < 0.0;
+    const gs_lv _f_sp4 = gs_lsel(_drive_sp4, _delta_sp4 - _b_sp4, gs_lsel(_back_sp4, _delta_sp4 + _b_sp4, _lzero));
+    const gs_lv _df_sp4 = gs_lsel(_drive_sp4 | _back_sp4, _lone, _lzero);
+    const gs_lv _g_sp4 = gs_lsel(_drive_sp4 | _back_sp4, _lone, _lone);
+    (void)_df_sp4; (void)_g_sp4;
+    /* mesh rp1: gs_field's branches as selects (the same values) */
+    const gs_lm _drive_rp1 = gs_lload(_S + 8 * GS_LW + _c) > 0.0, _back_rp1 = gs_lload(_S + 9 * GS_LW + _c) < 0.0;
+    const gs_lv _f_rp1 = gs_lsel(_drive_rp1, _delta_rp1 - _b_rp1, gs_lsel(_back_rp1, _delta_rp1 + _b_rp1, _lzero));
+    const gs_lv _df_rp1 = gs_lsel(_drive_rp1 | _back_rp1, _lone, _lzero);
+    const gs_lv _g_rp1 = gs_lsel(_drive_rp1 | _back_rp1, _lone, _lone);
+    (void)_df_rp1; (void)_g_rp1;
+    /* mesh rp2: gs_field's branches as selects (the same values) */
+    const gs_lm _drive_rp2 = gs_lload(_S + 10 * GS_LW + _c) > 0.0, _back_rp2 = gs_lload(_S + 11 * GS_LW + _c) < 0.0;
+    const gs_lv _f_rp2 = gs_lsel(_drive_rp2, _delta_rp2 - _b_rp2, gs_lsel(_back_rp2, _delta_rp2 + _b_rp2, _lzero));
+    const gs_lv _df_rp2 = gs_lsel(_drive_rp2 | _back_rp2, _lone, _lzero);
+    const gs_lv _g_rp2 = gs_lsel(_drive_rp2 | _back_rp2, _lone, _lone);
+    (void)_df_rp2; (void)_g_rp2;
+    /* mesh rp3: gs_field's branches as selects (the same values) */
+    const gs_lm _drive_rp3 = gs_lload(_S + 12 * GS_LW + _c) > 0.0, _back_rp3 = gs_lload(_S + 13 * GS_LW + _c) < 0.0;
+    const gs_lv _f_rp3 = gs_lsel(_drive_rp3, _delta_rp3 - _b_rp3, gs_lsel(_back_rp3, _delta_rp3 + _b_rp3, _lzero));
+    const gs_lv _df_rp3 = gs_lsel(_drive_rp3 | _back_rp3, _lone, _lzero);
+    const gs_lv _g_rp3 = gs_lsel(_drive_rp3 | _back_rp3, _lone, _lone);
+    (void)_df_rp3; (void)_g_rp3;
+    /* mesh rp4: gs_field's branches as selects (the same values) */
+    const gs_lm _drive_rp4 = gs_lload(_S + 14 * GS_LW + _c) > 0.0, _back_rp4 = gs_lload(_S + 15 * GS_LW + _c) < 0.0;
+    const gs_lv _f_rp4 = gs_lsel(_drive_rp4, _delta_rp4 - _b_rp4, gs_lsel(_back_rp4, _delta_rp4 + _b_rp4, _lzero));
+    const gs_lv _df_rp4 = gs_lsel(_drive_rp4 | _back_rp4, _lone, _lzero);
+    const gs_lv _g_rp4 = gs_lsel(_drive_rp4 | _back_rp4, _lone, _lone);
+    (void)_df_rp4; (void)_g_rp4;
+    const gs_lv _m0 = (2*zeta) - _lzero;
+    const gs_lv _m1 = (2*_k0) - _lzero;
+    const gs_lv _m2 = (x_rp1_d + x_sp1_d) - _lzero;
+    const gs_lv _force_sp1 = (_f_sp1*kappa_sp1 + _g_sp1*_m0*x_sp1_d) - _lzero;
+    const gs_lv _force_sp2 = (_f_sp2*kappa_sp2 + _g_sp2*_m0*x_sp2_d) - _lzero;
+    const gs_lv _force_sp3 = (_f_sp3*kappa_sp3 + _g_sp3*_m0*x_sp3_d) - _lzero;
+    const gs_lv _force_sp4 = (_f_sp4*kappa_sp4 + _g_sp4*_m0*x_sp4_d) - _lzero;
+    const gs_lv _force_rp1 = (_f_rp1*kappa_rp1 + _g_rp1*_m1*x_rp1_d) - _lzero;
+    const gs_lv _force_rp2 = (_f_rp2*kappa_rp2 + _g_rp2*_m1*(_m2 - x_sp2_d)) - _lzero;
+    const gs_lv _force_rp3 = (_f_rp3*kappa_rp3 + _g_rp3*_m1*(_m2 - x_sp3_d)) - _lzero;
+    const gs_lv _force_rp4 = (_f_rp4*kappa_rp4 + _g_rp4*_m1*(_m2 - x_sp4_d)) - _lzero;
+    const gs_lv _w0 = (_force_rp3*_k2) - _lzero;
+    const gs_lv _w1 = (_force_rp4*_k2) - _lzero;
+    const gs_lv _w2 = (_force_sp3*_k4) - _lzero;
+    const gs_lv _w3 = (_force_sp4*_k4) - _lzero;
+    const gs_lv _w4 = (_k5 + _w0 + _w1 + _w2 + _w3) - _lzero;
+    const gs_lv _w5 = (_force_rp2*_k2 + _force_sp2*_k4) - _lzero;
+    const gs_lv _w6 = (_force_rp1*_k2 + _force_sp1*_k4) - _lzero;
+    const gs_lv _w7 = (_k5 + _w5 + _w6) - _lzero;
+    gs_lstore(_DY + 0 * GS_LW + _c, (x_sp1_d) - _lzero);
+    gs_lstore(_DY + 1 * GS_LW + _c, (_force_rp1*_k1 + _force_sp1*_k3 + _w4 + _w5) - _lzero);
+    gs_lstore(_DY + 2 * GS_LW + _c, (x_sp2_d) - _lzero);
+    gs_lstore(_DY + 3 * GS_LW + _c, (_force_rp2*_k1 + _force_sp2*_k3 + _w4 + _w6) - _lzero);
+    gs_lstore(_DY + 4 * GS_LW + _c, (x_sp3_d) - _lzero);
+    gs_lstore(_DY + 5 * GS_LW + _c, (_force_rp3*_k1 + _force_sp3*_k3 + _w1 + _w3 + _w7) - _lzero);
+    gs_lstore(_DY + 6 * GS_LW + _c, (x_sp4_d) - _lzero);
+    gs_lstore(_DY + 7 * GS_LW + _c, (_force_rp4*_k1 + _force_sp4*_k3 + _w0 + _w2 + _w7) - _lzero);
+    gs_lstore(_DY + 8 * GS_LW + _c, (x_rp1_d) - _lzero);
+    gs_lstore(_DY + 9 * GS_LW + _c, (_force_rp1*_k6 + _force_rp2*_k7 + _force_rp3*_k7 + _force_rp4*_k7 + _force_sp1*_k8 + _force_sp2*_k9 + _force_sp3*_k9 + _force_sp4*_k9 - _k10) - _lzero);
+    (void)t; (void)_lone;
+    }
+    (void)_Y; (void)_P; (void)_EX; (void)_S;
+}
+
+/* rates_lanes: h (into _H) and its rate along the field _F (into _R) of every lane, as gs_rates */
+GS_HOT_FN void gs_rates_lanes(const double *_T, const double *_Y, const double *_P, const double *_EX,
+                              const double *_F, double *_H, double *_R)
+{
+    for (int _c = 0; _c < GS_LW; _c += 2) {
+    const gs_lv t = gs_lload(_T + _c), _lzero = {0};
+    {
+        const gs_lv x_sp1 = gs_lload(_Y + 0 * GS_LW + _c);
+        const gs_lv x_sp2 = gs_lload(_Y + 2 * GS_LW + _c);
+        const gs_lv x_sp3 = gs_lload(_Y + 4 * GS_LW + _c);
+        const gs_lv x_sp4 = gs_lload(_Y + 6 * GS_LW + _c);
+        const gs_lv x_rp1 = gs_lload(_Y + 8 * GS_LW + _c);
+        const gs_lv eta_rp = gs_lload(_P + 8 * GS_LW + _c);
+        const gs_lv _z0 = (eta_rp - x_rp1) - _lzero;
+        const gs_lv _z1 = (eta_rp + x_rp1) - _lzero;
+        const gs_lv _z2 = (_z0 - x_sp1) - _lzero;
+        const gs_lv _z3 = (_z1 + x_sp1) - _lzero;
+        gs_lstore(_H + 0 * GS_LW + _c, (x_sp1 - 1) - _lzero);
+        gs_lstore(_H + 1 * GS_LW + _c, (x_sp1 + 1) - _lzero);
+        gs_lstore(_H + 2 * GS_LW + _c, (x_sp2 - 1) - _lzero);
+        gs_lstore(_H + 3 * GS_LW + _c, (x_sp2 + 1) - _lzero);
+        gs_lstore(_H + 4 * GS_LW + _c, (x_sp3 - 1) - _lzero);
+        gs_lstore(_H + 5 * GS_LW + _c, (x_sp3 + 1) - _lzero);
+        gs_lstore(_H + 6 * GS_LW + _c, (x_sp4 - 1) - _lzero);
+        gs_lstore(_H + 7 * GS_LW + _c, (x_sp4 + 1) - _lzero);
+        gs_lstore(_H + 8 * GS_LW + _c, (-_z0) - _lzero);
+        gs_lstore(_H + 9 * GS_LW + _c, (_z1) - _lzero);
+        gs_lstore(_H + 10 * GS_LW + _c, (-_z2 - x_sp2) - _lzero);
+        gs_lstore(_H + 11 * GS_LW + _c, (_z3 - x_sp2) - _lzero);
+        gs_lstore(_H + 12 * GS_LW + _c, (-_z2 - x_sp3) - _lzero);
+        gs_lstore(_H + 13 * GS_LW + _c, (_z3 - x_sp3) - _lzero);
+        gs_lstore(_H + 14 * GS_LW + _c, (-_z2 - x_sp4) - _lzero);
+        gs_lstore(_H + 15 * GS_LW + _c, (_z3 - x_sp4) - _lzero);
+    }
+    {
+        gs_lstore(_R + 0 * GS_LW + _c, (gs_lload(_F + 0 * GS_LW + _c)) - _lzero);
+        gs_lstore(_R + 1 * GS_LW + _c, (gs_lload(_F + 0 * GS_LW + _c)) - _lzero);
+        gs_lstore(_R + 2 * GS_LW + _c, (gs_lload(_F + 2 * GS_LW + _c)) - _lzero);
+        gs_lstore(_R + 3 * GS_LW + _c, (gs_lload(_F + 2 * GS_LW + _c)) - _lzero);
+        gs_lstore(_R + 4 * GS_LW + _c, (gs_lload(_F + 4 * GS_LW + _c)) - _lzero);
+        gs_lstore(_R + 5 * GS_LW + _c, (gs_lload(_F + 4 * GS_LW + _c)) - _lzero);
+        gs_lstore(_R + 6 * GS_LW + _c, (gs_lload(_F + 6 * GS_LW + _c)) - _lzero);
+        gs_lstore(_R + 7 * GS_LW + _c, (gs_lload(_F + 6 * GS_LW + _c)) - _lzero);
+        gs_lstore(_R + 8 * GS_LW + _c, (gs_lload(_F + 8 * GS_LW + _c)) - _lzero);
+        gs_lstore(_R + 9 * GS_LW + _c, (gs_lload(_F + 8 * GS_LW + _c)) - _lzero);
+        gs_lstore(_R + 10 * GS_LW + _c, (gs_lload(_F + 0 * GS_LW + _c) - gs_lload(_F + 2 * GS_LW + _c) + gs_lload(_F + 8 * GS_LW + _c)) - _lzero);
+        gs_lstore(_R + 11 * GS_LW + _c, (gs_lload(_F + 0 * GS_LW + _c) - gs_lload(_F + 2 * GS_LW + _c) + gs_lload(_F + 8 * GS_LW + _c)) - _lzero);
+        gs_lstore(_R + 12 * GS_LW + _c, (gs_lload(_F + 0 * GS_LW + _c) - gs_lload(_F + 4 * GS_LW + _c) + gs_lload(_F + 8 * GS_LW + _c)) - _lzero);
+        gs_lstore(_R + 13 * GS_LW + _c, (gs_lload(_F + 0 * GS_LW + _c) - gs_lload(_F + 4 * GS_LW + _c) + gs_lload(_F + 8 * GS_LW + _c)) - _lzero);
+        gs_lstore(_R + 14 * GS_LW + _c, (gs_lload(_F + 0 * GS_LW + _c) - gs_lload(_F + 6 * GS_LW + _c) + gs_lload(_F + 8 * GS_LW + _c)) - _lzero);
+        gs_lstore(_R + 15 * GS_LW + _c, (gs_lload(_F + 0 * GS_LW + _c) - gs_lload(_F + 6 * GS_LW + _c) + gs_lload(_F + 8 * GS_LW + _c)) - _lzero);
+    }
+    (void)t;
+    }
+    (void)_Y; (void)_P; (void)_EX; (void)_F; (void)_H; (void)_R;
+}
+#endif
+
 static double gs_period(const double *_p)
 {
     const double omega = _p[0];

@@ -382,6 +382,144 @@ GS_HOT_FN void gs_rates(double t, const double *_y, const double *_p, const doub
     (void)_y; (void)_f; (void)_r; (void)_ex;
 }
 
+#ifdef GS_LW
+/* The lanes: GS_LW integrations at once (templates/c/unit.c defines GS_LW; the integrators' lockstep glide calls
+ * these). Structure of arrays: entry i of lane l at [i * GS_LW + l] of the times _T, states _Y, parameters and
+ * derived constants _P, excitations _EX and sides _S (+1.0 or -1.0). Each lane computes gs_field's (gs_rates')
+ * statements in gs_field's order with the sides' branches written as selects, so each lane's numbers are
+ * gs_field's to the bit, and the loop over the lanes has no branch for the compiler to keep it from
+ * vectorising. */
+#define GS_N_P 45
+#define GS_N_EX 5
+#define GS_N_EXCITE 5
+#include <string.h>
+
+/* This model's lane functions are written on vectors of two lanes (GCC's and Clang's vector extension, the
+ * SSE2 / NEON width: each operation is the two lanes' IEEE operations side by side, so the same bits as one
+ * lane at a time), GS_LW / 2 of them in turn; the sides' branches are bit selects. */
+typedef double gs_lv __attribute__((vector_size(16)));
+typedef long long gs_lm __attribute__((vector_size(16)));
+GS_HOT_FN gs_lv gs_lload(const double *_a) { gs_lv _v; memcpy(&_v, _a, sizeof _v); return _v; }
+GS_HOT_FN void gs_lstore(double *_a, gs_lv _v) { memcpy(_a, &_v, sizeof _v); }
+GS_HOT_FN gs_lv gs_lsel(gs_lm _m, gs_lv _a, gs_lv _b) { return (gs_lv)((_m & (gs_lm)_a) | (~_m & (gs_lm)_b)); }
+
+/* field_lanes: F of every lane into _DY */
+GS_HOT_FN void gs_field_lanes(const double *_T, const double *_Y, const double *_P, const double *_EX,
+                              const double *_S, double *_DY)
+{
+    for (int _c = 0; _c < GS_LW; _c += 2) {
+    const gs_lv t = gs_lload(_T + _c), _lzero = {0}, _lone = _lzero + 1.0;
+    const gs_lv x_m1 = gs_lload(_Y + 0 * GS_LW + _c);
+    const gs_lv x_m1_d = gs_lload(_Y + 1 * GS_LW + _c);
+    const gs_lv x_m2 = gs_lload(_Y + 2 * GS_LW + _c);
+    const gs_lv x_m2_d = gs_lload(_Y + 3 * GS_LW + _c);
+    const gs_lv Theta_s1 = gs_lload(_Y + 4 * GS_LW + _c);
+    const gs_lv Theta_s1_d = gs_lload(_Y + 5 * GS_LW + _c);
+    const gs_lv Theta_s2 = gs_lload(_Y + 6 * GS_LW + _c);
+    const gs_lv Theta_s2_d = gs_lload(_Y + 7 * GS_LW + _c);
+    const gs_lv Theta_s3 = gs_lload(_Y + 8 * GS_LW + _c);
+    const gs_lv Theta_s3_d = gs_lload(_Y + 9 * GS_LW + _c);
+    const gs_lv mu = gs_lload(_P + 1 * GS_LW + _c);
+    const gs_lv zeta = gs_lload(_P + 3 * GS_LW + _c);
+    const gs_lv eta = gs_lload(_P + 4 * GS_LW + _c);
+    const gs_lv eta_m2 = gs_lload(_P + 14 * GS_LW + _c);
+    const gs_lv ks1 = gs_lload(_P + 16 * GS_LW + _c);
+    const gs_lv _k0 = gs_lload(_P + 25 * GS_LW + _c);
+    const gs_lv _k1 = gs_lload(_P + 26 * GS_LW + _c);
+    const gs_lv _k2 = gs_lload(_P + 27 * GS_LW + _c);
+    const gs_lv _k3 = gs_lload(_P + 28 * GS_LW + _c);
+    const gs_lv _k4 = gs_lload(_P + 29 * GS_LW + _c);
+    const gs_lv _k5 = gs_lload(_P + 30 * GS_LW + _c);
+    const gs_lv _k6 = gs_lload(_P + 31 * GS_LW + _c);
+    const gs_lv _k7 = gs_lload(_P + 32 * GS_LW + _c);
+    const gs_lv _k8 = gs_lload(_P + 33 * GS_LW + _c);
+    const gs_lv _k9 = gs_lload(_P + 34 * GS_LW + _c);
+    const gs_lv _k10 = gs_lload(_P + 35 * GS_LW + _c);
+    const gs_lv _k11 = gs_lload(_P + 36 * GS_LW + _c);
+    const gs_lv _k12 = gs_lload(_P + 37 * GS_LW + _c);
+    const gs_lv _k13 = gs_lload(_P + 38 * GS_LW + _c);
+    const gs_lv _k14 = gs_lload(_P + 39 * GS_LW + _c);
+    const gs_lv _k15 = gs_lload(_P + 40 * GS_LW + _c);
+    const gs_lv _k16 = gs_lload(_P + 41 * GS_LW + _c);
+    const gs_lv _k17 = gs_lload(_P + 42 * GS_LW + _c);
+    const gs_lv _k18 = gs_lload(_P + 43 * GS_LW + _c);
+    const gs_lv _k19 = gs_lload(_P + 44 * GS_LW + _c);
+    const gs_lv kappa_m1 = gs_lload(_EX + 0 * GS_LW + _c);
+    const gs_lv e_m1 = gs_lload(_EX + 1 * GS_LW + _c);
+    const gs_lv de_m1 = gs_lload(_EX + 2 * GS_LW + _c);
+    const gs_lv kappa_m2 = gs_lload(_EX + 4 * GS_LW + _c);
+    const gs_lv _delta_m1 = (-e_m1 + x_m1) - _lzero;
+    const gs_lv _b_m1 = (eta) - _lzero;
+    const gs_lv _delta_m2 = (x_m2) - _lzero;
+    const gs_lv _b_m2 = (eta_m2) - _lzero;
+    /* mesh m1: gs_field's branches as selects (the same values) */
+    const gs_lm _drive_m1 = gs_lload(_S + 0 * GS_LW + _c) > 0.0, _back_m1 = gs_lload(_S + 1 * GS_LW + _c) < 0.0;
+    const gs_lv _f_m1 = gs_lsel(_drive_m1, _delta_m1 - _b_m1, gs_lsel(_back_m1, _delta_m1 + _b_m1, _lzero));
+    const gs_lv _df_m1 = gs_lsel(_drive_m1 | _back_m1, _lone, _lzero);
+    const gs_lv _g_m1 = gs_lsel(_drive_m1 | _back_m1, _lone, _lone);
+    (void)_df_m1; (void)_g_m1;
+    /* mesh m2: gs_field's branches as selects (the same values) */
+    const gs_lm _drive_m2 = gs_lload(_S + 2 * GS_LW + _c) > 0.0, _back_m2 = gs_lload(_S + 3 * GS_LW + _c) < 0.0;
+    const gs_lv _f_m2 = gs_lsel(_drive_m2, _delta_m2 - _b_m2, gs_lsel(_back_m2, _delta_m2 + _b_m2, _lzero));
+    const gs_lv _df_m2 = gs_lsel(_drive_m2 | _back_m2, _lone, _lzero);
+    const gs_lv _g_m2 = gs_lsel(_drive_m2 | _back_m2, _lone, _lone);
+    (void)_df_m2; (void)_g_m2;
+    const gs_lv _force_m1 = (_f_m1*kappa_m1 - 2*_g_m1*zeta*(de_m1 - x_m1_d)) - _lzero;
+    const gs_lv _force_m2 = (_f_m2*kappa_m2 + 2*_g_m2*_k0*x_m2_d) - _lzero;
+    const gs_lv _w0 = (2*_k2) - _lzero;
+    const gs_lv _w1 = (2*_k3) - _lzero;
+    const gs_lv _w2 = (ks1*mu) - _lzero;
+    const gs_lv _w3 = (2*_k8) - _lzero;
+    const gs_lv _w4 = (2*_k5) - _lzero;
+    const gs_lv _w5 = (2*_k10) - _lzero;
+    const gs_lv _w6 = (2*_k15) - _lzero;
+    const gs_lv _w7 = (2*_k17) - _lzero;
+    gs_lstore(_DY + 0 * GS_LW + _c, (x_m1_d) - _lzero);
+    gs_lstore(_DY + 1 * GS_LW + _c, (Theta_s1*_w2 + Theta_s1_d*_w0 + Theta_s2*_k1 + Theta_s2_d*_w1 - _force_m1) - _lzero);
+    gs_lstore(_DY + 2 * GS_LW + _c, (x_m2_d) - _lzero);
+    gs_lstore(_DY + 3 * GS_LW + _c, (Theta_s2*_k7 + Theta_s2_d*_w3 + Theta_s3*_k6 + Theta_s3_d*_w4 - _force_m2*_k4) - _lzero);
+    gs_lstore(_DY + 4 * GS_LW + _c, (Theta_s1_d) - _lzero);
+    gs_lstore(_DY + 5 * GS_LW + _c, (-Theta_s1*_k9 - Theta_s1_d*_w5 + _force_m1*mu + _k11) - _lzero);
+    gs_lstore(_DY + 6 * GS_LW + _c, (Theta_s2_d) - _lzero);
+    gs_lstore(_DY + 7 * GS_LW + _c, (-Theta_s2*_k13 - Theta_s2_d*_w6 + _force_m1*_k12 + _force_m2*_k14) - _lzero);
+    gs_lstore(_DY + 8 * GS_LW + _c, (Theta_s3_d) - _lzero);
+    gs_lstore(_DY + 9 * GS_LW + _c, (-Theta_s3*_k18 - Theta_s3_d*_w7 + _force_m2*_k16 + _k19) - _lzero);
+    (void)t; (void)_lone;
+    }
+    (void)_Y; (void)_P; (void)_EX; (void)_S;
+}
+
+/* rates_lanes: h (into _H) and its rate along the field _F (into _R) of every lane, as gs_rates */
+GS_HOT_FN void gs_rates_lanes(const double *_T, const double *_Y, const double *_P, const double *_EX,
+                              const double *_F, double *_H, double *_R)
+{
+    for (int _c = 0; _c < GS_LW; _c += 2) {
+    const gs_lv t = gs_lload(_T + _c), _lzero = {0};
+    {
+        const gs_lv x_m1 = gs_lload(_Y + 0 * GS_LW + _c);
+        const gs_lv x_m2 = gs_lload(_Y + 2 * GS_LW + _c);
+        const gs_lv eta = gs_lload(_P + 4 * GS_LW + _c);
+        const gs_lv eta_m2 = gs_lload(_P + 14 * GS_LW + _c);
+        const gs_lv e_m1 = gs_lload(_EX + 1 * GS_LW + _c);
+        gs_lstore(_H + 0 * GS_LW + _c, (-e_m1 - eta + x_m1) - _lzero);
+        gs_lstore(_H + 1 * GS_LW + _c, (-e_m1 + eta + x_m1) - _lzero);
+        gs_lstore(_H + 2 * GS_LW + _c, (-eta_m2 + x_m2) - _lzero);
+        gs_lstore(_H + 3 * GS_LW + _c, (eta_m2 + x_m2) - _lzero);
+    }
+    {
+        const gs_lv de_m1 = gs_lload(_EX + 2 * GS_LW + _c);
+        const gs_lv _u0 = (-de_m1) - _lzero;
+        gs_lstore(_R + 0 * GS_LW + _c, (_u0 + gs_lload(_F + 0 * GS_LW + _c)) - _lzero);
+        gs_lstore(_R + 1 * GS_LW + _c, (_u0 + gs_lload(_F + 0 * GS_LW + _c)) - _lzero);
+        gs_lstore(_R + 2 * GS_LW + _c, (gs_lload(_F + 2 * GS_LW + _c)) - _lzero);
+        gs_lstore(_R + 3 * GS_LW + _c, (gs_lload(_F + 2 * GS_LW + _c)) - _lzero);
+    }
+    (void)t;
+    }
+    (void)_Y; (void)_P; (void)_EX; (void)_F; (void)_H; (void)_R;
+}
+#endif
+
 static double gs_period(const double *_p)
 {
     const double omega = _p[0];

@@ -1095,100 +1095,171 @@ int gs_dp45(GS_INTEGRATOR_PARAMS)
  * lanes that did not end GS_OK, or -GS_BAD_ARGUMENTS when the block itself is malformed (then no lane
  * has run).
  */
-#ifdef GS_GLIDE
-#define GS_LW 8   /* the lanes one lockstep glide advances together */
-
+#if defined(GS_GLIDE) && defined(GS_LW)
 /* The glide of GS_LW runs R[0..GS_LW) at once, state only, from grid step k0 (every run at k0, each allowed to
- * glide there, up to step kmax): each lane's step is the glide's own arithmetic (gs_rk4_stage, gs_rk4_sum,
- * gs_field_at, the rates, gs_needs_look on that lane's arrays, with the model's size a constant), done stage by
- * stage across the lanes, whose arrays lie side by side, so that the compiler can vectorise across them. It
- * stops before the first step at which any lane needs more than a plain step (a look at a surface, a time
+ * glide there, up to step kmax). The lanes' states, stages, parameters, excitations and sides lie in structure
+ * of arrays (entry i of lane l at [i][l]), and each stage is one call of the model's lane field
+ * (gs_field_lanes, generated with gs_field in model.c), the surfaces' values and rates one of gs_rates_lanes:
+ * each lane's step is the glide's own arithmetic (gs_rk4_stage, gs_rk4_sum, gs_field_at and the rates with the
+ * same operands in the same order; the sides' branches as selects; gs_needs_look on that lane's numbers), so
+ * the same bits as gs_rk4, while the loops over the lanes have no branches and may be vectorised. It stops
+ * before the first step at which any lane needs more than a plain step (a look at a surface, a time
  * discontinuity, a state that is not finite): every lane then takes that step through the general loop, which
  * gives the same numbers as the glide. A run may be given twice (to fill the block); it is written once.
  * Returns the steps taken. */
-static int gs_glide_lanes(gs_run *const *R, int k0, int kmax)
+typedef double gs_pair __attribute__((vector_size(16)));   /* two lanes' numbers, as the lane functions read them */
+typedef long long gs_pmask __attribute__((vector_size(16)));   /* their comparisons: -1 true, 0 false */
+GS_HOT gs_pair gs_pget(const double *a) { gs_pair v; memcpy(&v, a, sizeof v); return v; }
+
+static int gs_glide_lanes(gs_run *const *R, int k0, int kmax, int *need, int *ahead)
 {
-    double Y[GS_LW][GS_GN], F[5][GS_LW][GS_GN], Yn[GS_LW][GS_GN], ys[GS_LW][GS_GN], J[GS_GN * GS_GN];
-    double hA[GS_LW][GS_GS], hB[GS_LW][GS_GS], rA[GS_LW][GS_GS], rB[GS_LW][GS_GS];
+    double Y[GS_GN][GS_LW], F[5][GS_GN][GS_LW], Yn[GS_GN][GS_LW], ys[GS_GN][GS_LW];
+    double P[GS_N_P][GS_LW], S[GS_GS][GS_LW], EM[GS_N_EX][GS_LW], E1[GS_N_EX][GS_LW];
+    double hA[GS_GS][GS_LW], hB[GS_GS][GS_LW], rA[GS_GS][GS_LW], rB[GS_GS][GS_LW];
     double t0[GS_LW], H[GS_LW], limit[GS_LW];
-    const double *e0[GS_LW], *tab[GS_LW], *tab_end[GS_LW], *p[GS_LW];
-    const int *side[GS_LW];
-    const gs_model *const m = R[0]->c.m;
-    const int nex = R[0]->c.nex, locate = R[0]->c.mode == 0;
+    const double *e0[GS_LW], *tab[GS_LW], *tab_end[GS_LW];
+    const int nex = R[0]->c.nex, np = R[0]->c.m->n_param + R[0]->c.m->n_derived, locate = R[0]->c.mode == 0;
+    int recording = 0;
+    for (int l = 0; l < GS_LW; ++l) need[l] = ahead[l] = 0;
+    memset(EM, 0, sizeof EM);
+    memset(E1, 0, sizeof E1);
+    memset(P, 0, sizeof P);
     for (int l = 0; l < GS_LW; ++l) {
         const gs_run *r = R[l];
         const gs_ctx *c = &r->c;
-        memcpy(Y[l], r->y, sizeof Y[l]);
-        memcpy(F[0][l], c->k[0], sizeof F[0][l]);
-        memcpy(hA[l], c->hA, sizeof(double) * GS_N_SWITCHING);
-        memcpy(rA[l], c->rA, sizeof(double) * GS_N_SWITCHING);
+        for (int i = 0; i < GS_GN; ++i) {
+            Y[i][l] = r->y[i];
+            F[0][i][l] = c->k[0][i];
+        }
+        for (int i = 0; i < GS_N_SWITCHING; ++i) {
+            hA[i][l] = c->hA[i];
+            rA[i][l] = c->rA[i];
+            S[i][l] = c->side[i];
+        }
+        for (int j = 0; j < np && j < GS_N_P; ++j) P[j][l] = c->p[j];
         t0[l] = r->t0;
         H[l] = r->H;
         limit[l] = r->next < r->ni ? r->instants[r->next] : INFINITY;
         tab[l] = c->tab;
         tab_end[l] = c->tab ? c->tab + 2 * (size_t)c->tab_n * nex : NULL;
         e0[l] = c->tab ? c->tab + 2 * (size_t)r->kt * nex : NULL;
-        p[l] = c->p;
-        side[l] = c->side;
+        recording |= r->rec != NULL;
     }
     int k = k0;
     for (; k <= kmax; ++k) {
-        double t[GS_LW], tb[GS_LW], h[GS_LW];
-        const double *em[GS_LW], *e1[GS_LW];
+        double t[GS_LW], tm[GS_LW], t3[GS_LW], tb[GS_LW], h[GS_LW], hh[GS_LW], w[GS_LW];
+        const double *e1[GS_LW];
         int stop = 0;
+        gs_pmask beyond = {0};
         for (int l = 0; l < GS_LW; ++l) {
             t[l] = t0[l] + k * H[l];
             tb[l] = t0[l] + (k + 1) * H[l];
             h[l] = tb[l] - t[l];
-            stop |= limit[l] <= tb[l];
-            em[l] = tab[l] ? e0[l] + nex : NULL;
-            e1[l] = !tab[l] ? NULL : e0[l] + 2 * nex == tab_end[l] ? tab[l] : e0[l] + 2 * nex;
         }
-        if (stop) break;
-        /* gs_rk4_core's stages, each across the lanes */
-        for (int l = 0; l < GS_LW; ++l)
-            gs_rk4_stage(m, p[l], side[l], GS_GN, 0, t[l] + 0.5 * h[l], em[l], 0.5 * h[l], Y[l], NULL, F[0][l], NULL,
-                         ys[l], NULL, J, F[1][l], NULL);
-        for (int l = 0; l < GS_LW; ++l)
-            gs_rk4_stage(m, p[l], side[l], GS_GN, 0, t[l] + 0.5 * h[l], em[l], 0.5 * h[l], Y[l], NULL, F[1][l], NULL,
-                         ys[l], NULL, J, F[2][l], NULL);
-        for (int l = 0; l < GS_LW; ++l)
-            gs_rk4_stage(m, p[l], side[l], GS_GN, 0, t[l] + h[l] - 0.0, e1[l], 1.0 * h[l], Y[l], NULL, F[2][l], NULL,
-                         ys[l], NULL, J, F[3][l], NULL);
-        for (int l = 0; l < GS_LW; ++l) gs_rk4_sum(GS_GN, h[l] / 6.0, Y[l], F[0][l], F[1][l], F[2][l], F[3][l], Yn[l]);
-        for (int l = 0; l < GS_LW; ++l) stop |= !gs_finite(Yn[l], GS_GN);
-        if (stop) break;   /* the general loop takes the step, and stops that lane */
-        for (int l = 0; l < GS_LW; ++l)
-            gs_field_at(m, p[l], side[l], GS_GN, tb[l], e1[l], Yn[l], NULL, J, F[4][l], NULL);
-        if (GS_N_SWITCHING) {
-            for (int l = 0; l < GS_LW; ++l) GS_RATES(m, tb[l], Yn[l], p[l], e1[l], F[4][l], hB[l], rB[l]);
+        for (int l = 0; l < GS_LW; l += 2) beyond |= gs_pget(limit + l) <= gs_pget(tb + l);
+        if (beyond[0] | beyond[1]) break;
+        for (int l = 0; l < GS_LW; ++l) {
+            hh[l] = 0.5 * h[l];
+            tm[l] = t[l] + 0.5 * h[l];
+            t3[l] = t[l] + h[l] - 0.0;
+            w[l] = h[l] / 6.0;
+        }
+        if (GS_N_EXCITE) {   /* the excitations at the step's middle and end, from each lane's table */
             for (int l = 0; l < GS_LW; ++l)
-                for (int i = 0; i < GS_N_SWITCHING; ++i)
-                    stop |= gs_needs_look(side[l][i], locate, hA[l][i], hB[l][i], rA[l][i], rB[l][i], h[l]);
-            if (stop) break;
+                e1[l] = e0[l] + 2 * GS_N_EXCITE == tab_end[l] ? tab[l] : e0[l] + 2 * GS_N_EXCITE;
+            for (int e = 0; e < GS_N_EXCITE; ++e)
+                for (int l = 0; l < GS_LW; l += 2) {   /* pairs stored whole: the lane functions read pairs */
+                    const gs_pair a = {e0[l][GS_N_EXCITE + e], e0[l + 1][GS_N_EXCITE + e]}, b = {e1[l][e], e1[l + 1][e]};
+                    memcpy(&EM[e][l], &a, sizeof a);
+                    memcpy(&E1[e][l], &b, sizeof b);
+                }
+        }
+        /* gs_rk4_core's stages, each across the lanes */
+        for (int i = 0; i < GS_GN; ++i)
+            for (int l = 0; l < GS_LW; ++l) ys[i][l] = Y[i][l] + hh[l] * F[0][i][l];
+        gs_field_lanes(tm, ys[0], P[0], EM[0], S[0], F[1][0]);
+        for (int i = 0; i < GS_GN; ++i)
+            for (int l = 0; l < GS_LW; ++l) ys[i][l] = Y[i][l] + hh[l] * F[1][i][l];
+        gs_field_lanes(tm, ys[0], P[0], EM[0], S[0], F[2][0]);
+        for (int i = 0; i < GS_GN; ++i)
+            for (int l = 0; l < GS_LW; ++l) ys[i][l] = Y[i][l] + 1.0 * h[l] * F[2][i][l];
+        gs_field_lanes(t3, ys[0], P[0], E1[0], S[0], F[3][0]);
+        for (int i = 0; i < GS_GN; ++i)
+            for (int l = 0; l < GS_LW; ++l)
+                Yn[i][l] = Y[i][l] + w[l] * (F[0][i][l] + 2 * F[1][i][l] + 2 * F[2][i][l] + F[3][i][l]);
+        gs_pmask bad = {0};   /* x - x is 0 exactly when x is finite (isfinite, on pairs of lanes) */
+        for (int i = 0; i < GS_GN; ++i)
+            for (int l = 0; l < GS_LW; l += 2) {
+                const gs_pair v = gs_pget(Yn[i] + l);
+                bad |= v - v != 0.0;
+            }
+        if (bad[0] | bad[1]) break;   /* the general loop takes the step, and stops that lane */
+        gs_field_lanes(tb, Yn[0], P[0], E1[0], S[0], F[4][0]);
+        if (GS_N_SWITCHING) {
+            gs_rates_lanes(tb, Yn[0], P[0], E1[0], F[4][0], hB[0], rB[0]);
+            /* gs_needs_look's first tests on every lane without a branch; where one holds, gs_needs_look itself */
+            gs_pmask maybe = {0};
+            const gs_pmask loc = {-(long long)locate, -(long long)locate};
+            for (int i = 0; i < GS_N_SWITCHING; ++i)
+                for (int l = 0; l < GS_LW; l += 2) {
+                    const gs_pair si = gs_pget(S[i] + l);
+                    maybe |= (si * gs_pget(hB[i] + l) < 0.0)
+                             | (loc & (si * gs_pget(rA[i] + l) < 0.0) & (si * gs_pget(rB[i] + l) > 0.0));
+                }
+            if (maybe[0] | maybe[1]) {
+                for (int l = 0; l < GS_LW; ++l)
+                    for (int i = 0; i < GS_N_SWITCHING; ++i)
+                        need[l] |= gs_needs_look((int)S[i][l], locate, hA[i][l], hB[i][l], rA[i][l], rB[i][l], h[l]);
+                for (int l = 0; l < GS_LW; ++l) stop |= need[l];
+            }
+            if (stop) {   /* the lanes with nothing to look at keep this step (the glide's, so gs_rk4's) */
+                for (int l = 0; l < GS_LW; ++l) {
+                    if (need[l]) continue;
+                    ahead[l] = 1;
+                    for (int i = 0; i < GS_GN; ++i) {
+                        Y[i][l] = Yn[i][l];
+                        F[0][i][l] = F[4][i][l];
+                    }
+                    for (int i = 0; i < GS_N_SWITCHING; ++i) {
+                        hA[i][l] = hB[i][l];
+                        rA[i][l] = rB[i][l];
+                    }
+                    if (R[l]->rec)
+                        for (int i = 0; i < GS_GN; ++i) R[l]->rec[(size_t)(k + 1) * GS_GN + i] = Y[i][l];
+                }
+                break;
+            }
         }
         memcpy(Y, Yn, sizeof Y);
         memcpy(F[0], F[4], sizeof F[0]);
         memcpy(hA, hB, sizeof hA);
         memcpy(rA, rB, sizeof rA);
-        for (int l = 0; l < GS_LW; ++l) {
-            if (R[l]->rec) memcpy(R[l]->rec + (size_t)(k + 1) * GS_GN, Y[l], sizeof Y[l]);
-            e0[l] = e1[l];
-        }
+        if (recording)
+            for (int l = 0; l < GS_LW; ++l)
+                if (R[l]->rec)
+                    for (int i = 0; i < GS_GN; ++i) R[l]->rec[(size_t)(k + 1) * GS_GN + i] = Y[i][l];
+        if (GS_N_EXCITE) memcpy(e0, e1, sizeof e0);
     }
     const int done = k - k0;
-    if (!done) return 0;
+    int any_ahead = 0;
+    for (int l = 0; l < GS_LW; ++l) any_ahead |= ahead[l];
+    if (!done && !any_ahead) return 0;
     for (int l = 0; l < GS_LW; ++l) {
         gs_run *r = R[l];
         gs_ctx *c = &r->c;
         if (l && R[l] == R[l - 1]) continue;   /* a run given again, to fill the block */
-        memcpy(r->y, Y[l], sizeof Y[l]);
-        memcpy(c->k[0], F[0][l], sizeof F[0][l]);
-        memcpy(c->hA, hA[l], sizeof(double) * GS_N_SWITCHING);
-        memcpy(c->rA, rA[l], sizeof(double) * GS_N_SWITCHING);
-        c->evals += 4L * done;
-        c->glided += done;
-        if (c->tab) r->kt = (int)((r->kt + (long)done) % c->tab_n);
+        const int steps = done + ahead[l];
+        for (int i = 0; i < GS_GN; ++i) {
+            r->y[i] = Y[i][l];
+            c->k[0][i] = F[0][i][l];
+        }
+        for (int i = 0; i < GS_N_SWITCHING; ++i) {
+            c->hA[i] = hA[i][l];
+            c->rA[i] = rA[i][l];
+        }
+        c->evals += 4L * steps;
+        c->glided += steps;
+        if (c->tab) r->kt = (int)((r->kt + (long)steps) % c->tab_n);
     }
     return done;
 }
@@ -1209,11 +1280,13 @@ static void gs_rk4_lockstep(gs_run **R, int count)
             block[live++] = R[l];
         }
         if (!live) break;
+        int need[GS_LW], ahead[GS_LW] = {0};
         if (all) {
             for (int l = live; l < GS_LW; ++l) block[l] = block[live - 1];
-            k += gs_glide_lanes(block, k, kmax);
+            k += gs_glide_lanes(block, k, kmax, need, ahead);
         }
         for (int l = 0; l < live; ++l) {
+            if (ahead[l]) continue;   /* the glide took this lane's step k already */
             gs_rk4_step_general(block[l], k);
             gs_rk4_advance(block[l]);
         }
