@@ -137,31 +137,47 @@ def lane_flows(systems: Sequence[System], starts: Sequence, spans: Sequence[tupl
 
 
 class _Block:
-    """The live lanes' slices of the whole arrays for one call, and their return into them afterwards."""
+    """The live lanes' slices of the whole arrays for one call, and their return into them afterwards. While every
+    lane is live the call works on the whole arrays themselves (and on the records too when the piece is the whole
+    span), with nothing to copy back."""
 
     def __init__(self, y, phi, rec, logs, side, live, a, b, renorm, totals):
         self.whole = (y, phi, rec, logs, side)
         self.live, self.a, self.renorm, self.totals = live, a, renorm, totals
-        self.y = np.ascontiguousarray(y[live])
-        self.phi = None if phi is None else np.ascontiguousarray(phi[live])
-        self.rec = None if rec is None else np.ascontiguousarray(rec[live, a:b + 1])
-        self.logs = None if logs is None else np.ascontiguousarray(logs[live, a // renorm:b // renorm])
-        self.side = np.ascontiguousarray(side[live])
+        every = len(live) == len(y)   # live is in order: every lane, in order
+        span = every and a == 0 and (rec is None or b + 1 == rec.shape[1]) and (
+            logs is None or b // renorm == logs.shape[1])
+        self.own = every, span
+
+        def part(array):
+            return array if every else np.ascontiguousarray(array[live])
+
+        self.y = part(y)
+        self.phi = None if phi is None else part(phi)
+        self.side = part(side)
+        self.rec = None if rec is None else rec if span else np.ascontiguousarray(rec[live, a:b + 1])
+        self.logs = None if logs is None else logs if span else np.ascontiguousarray(
+            logs[live, a // renorm:b // renorm])
 
     def scatter(self, info) -> None:
         y, phi, rec, logs, side = self.whole
         live, a = self.live, self.a
-        y[live] = self.y
-        side[live] = self.side
-        if phi is not None:
-            phi[live] = self.phi
-        if rec is not None:
-            rec[live, a:a + self.rec.shape[1]] = self.rec
-        if logs is not None:
-            logs[live, a // self.renorm:a // self.renorm + self.logs.shape[1]] = self.logs
+        every, span = self.own
+        if not every:
+            y[live] = self.y
+            side[live] = self.side
+            if phi is not None:
+                phi[live] = self.phi
+        if not span:
+            if rec is not None:
+                rec[live, a:a + self.rec.shape[1]] = self.rec
+            if logs is not None:
+                logs[live, a // self.renorm:a // self.renorm + self.logs.shape[1]] = self.logs
+        counts = info[:, [slot for _, slot in _COUNTS]].astype(int).tolist()
         for j, k in enumerate(live):
-            for key, slot in _COUNTS:
-                self.totals[k][key] += int(info[j, slot])
+            total = self.totals[k]
+            for (key, _), value in zip(_COUNTS, counts[j]):
+                total[key] += value
 
 
 __all__ = ["LANES", "lane_flows"]

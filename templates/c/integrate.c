@@ -1110,6 +1110,7 @@ int gs_dp45(GS_INTEGRATOR_PARAMS)
 typedef double gs_pair __attribute__((vector_size(16)));   /* two lanes' numbers, as the lane functions read them */
 typedef long long gs_pmask __attribute__((vector_size(16)));   /* their comparisons: -1 true, 0 false */
 GS_HOT gs_pair gs_pget(const double *a) { gs_pair v; memcpy(&v, a, sizeof v); return v; }
+GS_HOT void gs_pput(double *a, gs_pair v) { memcpy(a, &v, sizeof v); }
 
 static int gs_glide_lanes(gs_run *const *R, int k0, int kmax, int *need, int *ahead)
 {
@@ -1151,18 +1152,21 @@ static int gs_glide_lanes(gs_run *const *R, int k0, int kmax, int *need, int *ah
         const double *e1[GS_LW];
         int stop = 0;
         gs_pmask beyond = {0};
-        for (int l = 0; l < GS_LW; ++l) {
-            t[l] = t0[l] + k * H[l];
-            tb[l] = t0[l] + (k + 1) * H[l];
-            h[l] = tb[l] - t[l];
+        const double kd = k, kn = k + 1;
+        for (int l = 0; l < GS_LW; l += 2) {   /* the step's times, as the glide's: t0 + k H, t0 + (k + 1) H */
+            const gs_pair a = gs_pget(t0 + l) + kd * gs_pget(H + l), b = gs_pget(t0 + l) + kn * gs_pget(H + l);
+            gs_pput(t + l, a);
+            gs_pput(tb + l, b);
+            gs_pput(h + l, b - a);
+            beyond |= gs_pget(limit + l) <= b;
         }
-        for (int l = 0; l < GS_LW; l += 2) beyond |= gs_pget(limit + l) <= gs_pget(tb + l);
         if (beyond[0] | beyond[1]) break;
-        for (int l = 0; l < GS_LW; ++l) {
-            hh[l] = 0.5 * h[l];
-            tm[l] = t[l] + 0.5 * h[l];
-            t3[l] = t[l] + h[l] - 0.0;
-            w[l] = h[l] / 6.0;
+        for (int l = 0; l < GS_LW; l += 2) {
+            const gs_pair a = gs_pget(t + l), d = gs_pget(h + l);
+            gs_pput(hh + l, 0.5 * d);
+            gs_pput(tm + l, a + 0.5 * d);
+            gs_pput(t3 + l, a + d - 0.0);
+            gs_pput(w + l, d / 6.0);
         }
         if (GS_N_EXCITE) {   /* the excitations at the step's middle and end, from each lane's table */
             for (int l = 0; l < GS_LW; ++l)
@@ -1176,17 +1180,19 @@ static int gs_glide_lanes(gs_run *const *R, int k0, int kmax, int *need, int *ah
         }
         /* gs_rk4_core's stages, each across the lanes */
         for (int i = 0; i < GS_GN; ++i)
-            for (int l = 0; l < GS_LW; ++l) ys[i][l] = Y[i][l] + hh[l] * F[0][i][l];
+            for (int l = 0; l < GS_LW; l += 2) gs_pput(ys[i] + l, gs_pget(Y[i] + l) + gs_pget(hh + l) * gs_pget(F[0][i] + l));
         gs_field_lanes(tm, ys[0], P[0], EM[0], S[0], F[1][0]);
         for (int i = 0; i < GS_GN; ++i)
-            for (int l = 0; l < GS_LW; ++l) ys[i][l] = Y[i][l] + hh[l] * F[1][i][l];
+            for (int l = 0; l < GS_LW; l += 2) gs_pput(ys[i] + l, gs_pget(Y[i] + l) + gs_pget(hh + l) * gs_pget(F[1][i] + l));
         gs_field_lanes(tm, ys[0], P[0], EM[0], S[0], F[2][0]);
         for (int i = 0; i < GS_GN; ++i)
-            for (int l = 0; l < GS_LW; ++l) ys[i][l] = Y[i][l] + 1.0 * h[l] * F[2][i][l];
+            for (int l = 0; l < GS_LW; l += 2)
+                gs_pput(ys[i] + l, gs_pget(Y[i] + l) + 1.0 * gs_pget(h + l) * gs_pget(F[2][i] + l));
         gs_field_lanes(t3, ys[0], P[0], E1[0], S[0], F[3][0]);
         for (int i = 0; i < GS_GN; ++i)
-            for (int l = 0; l < GS_LW; ++l)
-                Yn[i][l] = Y[i][l] + w[l] * (F[0][i][l] + 2 * F[1][i][l] + 2 * F[2][i][l] + F[3][i][l]);
+            for (int l = 0; l < GS_LW; l += 2)
+                gs_pput(Yn[i] + l, gs_pget(Y[i] + l) + gs_pget(w + l) * (gs_pget(F[0][i] + l) + 2.0 * gs_pget(F[1][i] + l)
+                                                                      + 2.0 * gs_pget(F[2][i] + l) + gs_pget(F[3][i] + l)));
         gs_pmask bad = {0};   /* x - x is 0 exactly when x is finite (isfinite, on pairs of lanes) */
         for (int i = 0; i < GS_GN; ++i)
             for (int l = 0; l < GS_LW; l += 2) {
