@@ -322,7 +322,8 @@ def shoot(
         return PeriodicOrbit(False, reason, it, T, multiple, y, system.state_names, float("nan"),
                              multipliers(out.monodromy), None, "", float(safe_norm(G)), dict(system.params),
                              out.monodromy)
-    out = _map(system, y, T, settings, True)   # the monodromy at the final state
+    # out is the map of the final state already (the last line search's trial was at y + lam * step, which y is
+    # now, computed the same way): its monodromy, with no further run
     lam_ = multipliers(out.monodromy)
     stable, label = stability(lam_)
     amp = orbit_amplitude(system, y, T, settings, ss.amplitude_of) if amplitude else float("nan")
