@@ -81,7 +81,7 @@ def test_the_scan_can_fail():
 
 def test_micro_segment_is_compact():
     source = (ROOT / "generated" / "micro_segment" / "model.c").read_text()
-    assert len(source.splitlines()) < 450   # 408 lines with the per-mesh quantities, static load and ratios (ABI 8)
+    assert len(source.splitlines()) < 520   # 479 lines with the per-mesh quantities, static load, ratios and lane functions (ABI 9)
     excite = function_body(source, "gs_excite")
     trig = re.findall(r"\b(?:sin|cos)\(", excite)
     assert len(trig) <= 4, trig  # the error and torque terms; every harmonic comes from gs_harmonics
