@@ -1146,6 +1146,12 @@ static int gs_glide_lanes(gs_run *const *R, int k0, int kmax, int *need, int *ah
         e0[l] = c->tab ? c->tab + 2 * (size_t)r->kt * nex : NULL;
         recording |= r->rec != NULL;
     }
+    /* Lanes with the same parameters, grid and place in it have the same table, computed alike (a basin map's):
+     * their excitations are read from the first lane's */
+    int shared = GS_N_EXCITE > 0;
+    for (int l = 1; l < GS_LW && shared; ++l)
+        shared = t0[l] == t0[0] && H[l] == H[0] && R[l]->kt == R[0]->kt && R[l]->c.tab_n == R[0]->c.tab_n
+                 && memcmp(R[l]->c.p, R[0]->c.p, sizeof(double) * (size_t)np) == 0;
     int k = k0;
     for (; k <= kmax; ++k) {
         double t[GS_LW], tm[GS_LW], t3[GS_LW], tb[GS_LW], h[GS_LW], hh[GS_LW], w[GS_LW];
@@ -1168,7 +1174,17 @@ static int gs_glide_lanes(gs_run *const *R, int k0, int kmax, int *need, int *ah
             gs_pput(t3 + l, a + d - 0.0);
             gs_pput(w + l, d / 6.0);
         }
-        if (GS_N_EXCITE) {   /* the excitations at the step's middle and end, from each lane's table */
+        if (shared) {
+            e1[0] = e0[0] + 2 * GS_N_EXCITE == tab_end[0] ? tab[0] : e0[0] + 2 * GS_N_EXCITE;
+            for (int e = 0; e < GS_N_EXCITE; ++e) {
+                const gs_pair a = {e0[0][GS_N_EXCITE + e], e0[0][GS_N_EXCITE + e]}, b = {e1[0][e], e1[0][e]};
+                for (int l = 0; l < GS_LW; l += 2) {
+                    memcpy(&EM[e][l], &a, sizeof a);
+                    memcpy(&E1[e][l], &b, sizeof b);
+                }
+            }
+            e0[0] = e1[0];
+        } else if (GS_N_EXCITE) {   /* the excitations at the step's middle and end, from each lane's table */
             for (int l = 0; l < GS_LW; ++l)
                 e1[l] = e0[l] + 2 * GS_N_EXCITE == tab_end[l] ? tab[l] : e0[l] + 2 * GS_N_EXCITE;
             for (int e = 0; e < GS_N_EXCITE; ++e)
@@ -1244,7 +1260,7 @@ static int gs_glide_lanes(gs_run *const *R, int k0, int kmax, int *need, int *ah
             for (int l = 0; l < GS_LW; ++l)
                 if (R[l]->rec)
                     for (int i = 0; i < GS_GN; ++i) R[l]->rec[(size_t)(k + 1) * GS_GN + i] = Y[i][l];
-        if (GS_N_EXCITE) memcpy(e0, e1, sizeof e0);
+        if (GS_N_EXCITE && !shared) memcpy(e0, e1, sizeof e0);
     }
     const int done = k - k0;
     int any_ahead = 0;
