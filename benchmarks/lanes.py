@@ -9,8 +9,8 @@ Three paths over the same points, each in its own process, timed by that process
 "per core"), interleaved and repeated ``--repeats`` times; the ratios are taken within each repeat and their
 median reported, because the machine is shared:
 
-* ``main``: the scalar path of the checkout ``REPO`` (default /work/main), as it was before the lanes: one
-  ``settle`` per basin cell, one ``evaluate`` per map point;
+* ``main``: the scalar path of the checkout ``REPO`` (default /work/main), the reference of issue 22's
+  targets: one ``settle`` per basin cell, one ``evaluate`` per map point, with that checkout's library;
 * ``scalar``: this checkout's scalar path (``lanes=False``: ``settle``, ``evaluate``);
 * ``lanes``: this checkout's lane path (``settle_lanes``, ``evaluate_lanes``, blocks of ``LANES``).
 
