@@ -1090,8 +1090,9 @@ int gs_dp45(GS_INTEGRATOR_PARAMS)
  * its grid steps, gs_rk4_end), so its results are those of a gs_rk4 call on that lane to the bit
  * (tests/engine/test_lanes.py), and a lane that stops (diverged, sliding, ...) leaves the others to
  * finish. State only, with the glide compiled in (templates/c/unit.c), the runs go in blocks of GS_LW
- * in lockstep (gs_rk4_lockstep: the glide of the whole block while every lane may glide, else the
- * general loop's step for each); with Phi, one after the other through gs_rk4. Returns the number of
+ * in lockstep (gs_rk4_lockstep: the glide of the whole block, on the model's lane functions, while every
+ * lane may glide; the general loop's step for the lanes that need a look, or for each); with Phi, one after
+ * the other through gs_rk4. Returns the number of
  * lanes that did not end GS_OK, or -GS_BAD_ARGUMENTS when the block itself is malformed (then no lane
  * has run).
  */
@@ -1103,10 +1104,12 @@ int gs_dp45(GS_INTEGRATOR_PARAMS)
  * each lane's step is the glide's own arithmetic (gs_rk4_stage, gs_rk4_sum, gs_field_at and the rates with the
  * same operands in the same order; the sides' branches as selects; gs_needs_look on that lane's numbers), so
  * the same bits as gs_rk4, while the loops over the lanes have no branches and may be vectorised. It stops
- * before the first step at which any lane needs more than a plain step (a look at a surface, a time
- * discontinuity, a state that is not finite): every lane then takes that step through the general loop, which
- * gives the same numbers as the glide. A run may be given twice (to fill the block); it is written once.
- * Returns the steps taken. */
+ * at the first step at which any lane needs more than a plain step. At a look at a surface, the lanes that need
+ * none keep that step (ahead[l] = 1: the glide's step, which gs_rk4's own glide takes for them) and the others
+ * (need[l] = 1) are left at its start, for the general loop; at a time discontinuity or a state that is not
+ * finite, every lane is left at its start and takes the step through the general loop, which gives the same
+ * numbers as the glide. A run may be given twice (to fill the block); it is written once. Returns the steps
+ * every lane took. */
 typedef double gs_pair __attribute__((vector_size(16)));   /* two lanes' numbers, as the lane functions read them */
 typedef long long gs_pmask __attribute__((vector_size(16)));   /* their comparisons: -1 true, 0 false */
 GS_HOT gs_pair gs_pget(const double *a) { gs_pair v; memcpy(&v, a, sizeof v); return v; }
@@ -1287,7 +1290,8 @@ static int gs_glide_lanes(gs_run *const *R, int k0, int kmax, int *need, int *ah
 }
 
 /* gs_rk4 on the runs R[0..count) (count <= GS_LW), state only, in lockstep: at each grid step, the glide of all
- * of them together while every one may glide, else the general loop's step for each */
+ * of them together while every one may glide, else (or for the lanes the glide left at a step) the general
+ * loop's step for each */
 static void gs_rk4_lockstep(gs_run **R, int count)
 {
     gs_run *block[GS_LW];
