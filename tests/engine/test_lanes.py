@@ -95,6 +95,26 @@ def test_lanes_with_their_own_parameters_and_spans():
         np.testing.assert_array_equal(lane.logs, alone.logs)
 
 
+def test_lanes_of_one_parameter_set_at_other_times_or_with_one_other_point():
+    """The lockstep reads one excitation table for lanes of one parameter set, grid and place in it; lanes that
+    start at other times (another place in the forcing), or a block with one other parameter point, read their
+    own. Each is the scalar flow to the bit."""
+    system = scenarios.gear("neither_shaft").with_params(omega=0.79)
+    span = 3 * system.forcing_period
+    starts = _starts(system, 8)
+    # the same step size in every lane (t1 - t0 is the span exactly), so only the start time or the stiffness
+    # amplitude ka (in the excitations, not in the period) tells the tables apart
+    assert all((k / 8 + span) - k / 8 == span for k in range(8))
+    for systems, spans in (([system] * 8, [(k / 8, k / 8 + span) for k in range(8)]),
+                           ([system] * 7 + [system.with_params(ka=0.2)], [(0.0, span)] * 8)):
+        lanes = lane_flows(systems, starts, spans, steps=3 * STEPS, record=True)
+        for s, y0, (a, b), lane in zip(systems, starts, spans, lanes):
+            alone = flow(s, y0, a, b, steps=3 * STEPS, record=True)
+            np.testing.assert_array_equal(lane.samples, alone.samples)
+            assert (lane.events, lane.evaluations) == (alone.events, alone.evaluations)
+            assert alone.events   # the lanes cross (and so leave the lockstep and come back to it)
+
+
 @pytest.mark.parametrize("variational", [False, True], ids=["state", "variational"])
 def test_a_lane_that_slides_stops_alone_and_the_others_finish(variational):
     """coulomb's weakly forced lane sticks (sliding, refused with its reason); its strongly forced lanes never
