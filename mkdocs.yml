@@ -30,7 +30,9 @@ nav:
       - Stability charts and basins: charts.md
       - Gear quantities: gear-quantities.md
   - Reproduction: reproduction.md
-  - Performance: performance.md
+  - Performance:
+      - Measurements: performance.md
+      - A GPU design: gpu.md
   - Command line: cli.md
   - Python API:
       - Guide: api.md
