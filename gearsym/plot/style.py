@@ -83,8 +83,8 @@ def axis_label(name: str, unit: str = "") -> str:
 
     Examples
     --------
-    >>> axis_label("t", "s"), axis_label("omega")
-    ('$t$ (s)', '$\omega$')
+    >>> print(axis_label("t", "s"), axis_label("omega"))
+    $t$ (s) $\omega$
     """
     return f"{symbol(name)} ({unit})" if unit else symbol(name)
 

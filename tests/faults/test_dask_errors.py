@@ -221,8 +221,9 @@ def test_a_worker_lost_once_is_replaced_and_the_run_completes(nannied, tmp_path)
 
 def test_a_point_that_kills_its_workers_is_one_clear_error(nannied):
     executor = Executor(scheduler=nannied.scheduler_address, chunk=1, timeout=60)
-    with pytest.raises(WorkerError, match=r"^Dask workers died computing item 3 of 4; the scheduler gave up on it "
-                                          r"\(KilledWorker\)$"):
+    # item 3 kills its worker; item 4, run beside it on that worker under load, can be the one given up on
+    with pytest.raises(WorkerError, match=r"^Dask workers died computing item [34] of 4 \(or a point run beside it "
+                                          r"on the same worker\); the scheduler gave up on it \(KilledWorker\)$"):
         list(executor.map(always_die_on_two, range(4)))
 
 

@@ -200,9 +200,12 @@ def run(address: str, timeout: float, task: Callable, items: list, shared: Any, 
                     if future.status == "error":
                         error = future.exception()
                         if isinstance(error, KilledWorker):
+                            # every task on a dying worker is suspected: the one named may have run beside the
+                            # point that kills its workers
                             raise WorkerError(f"Dask workers died computing {where(chunk[0])}"
                                               + (f" or one of the {len(chunk) - 1} after it" if len(chunk) > 1 else "")
-                                              + "; the scheduler gave up on it (KilledWorker)")
+                                              + " (or a point run beside it on the same worker); the scheduler "
+                                              "gave up on it (KilledWorker)")
                         raise error   # the task's own error
                     lost = f"lost the connection to the Dask scheduler at {address}"
                     if future.status != "finished":
