@@ -12,6 +12,26 @@ from pathlib import Path
 import pytest
 
 MEMO_CC = Path(__file__).parent / "tools" / "memo_cc.py"
+SLOW_BY_COST = Path(__file__).parent / "slow_by_cost.txt"
+
+
+def _slow_by_cost() -> set[str]:
+    lines = SLOW_BY_COST.read_text(encoding="utf-8").splitlines()
+    return {line.strip() for line in lines if line.strip() and not line.startswith("#")}
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    """Mark the tests of tests/slow_by_cost.txt ``slow`` (before ``-m`` selects); a full run refuses a stale line."""
+    listed = _slow_by_cost()
+    found = set()
+    for item in items:
+        if item.nodeid in listed:
+            item.add_marker(pytest.mark.slow)
+            found.add(item.nodeid)
+    if list(config.args) == list(config.getini("testpaths")) and listed - found:
+        stale = "; ".join(sorted(listed - found))
+        raise pytest.UsageError(f"tests/slow_by_cost.txt names tests that were not collected: {stale}")
 
 
 def _real_compiler() -> str | None:
