@@ -308,3 +308,48 @@ def summary_in_units(mesh: MeshSummary, scales: dict[str, float] | None) -> dict
     out |= {key: out[key] * um for key in ("max_dte", "min_dte")}
     out["impact_velocities"] = [v * speed for v in out["impact_velocities"]]
     return out | {"units": {"force": "N", "dte": "um", "impact_velocity": "m/s"}}
+
+
+FREQUENCY = "omega"
+"""The parameter that is a frequency (the first mesh's, per unit of model time): in physical units it gets Hz and,
+with ``operating.rpm_of``, rpm columns."""
+
+
+def table_in_units(columns: list[str], rows, scales: dict[str, float], *, frequencies=(), forces=(),
+                   rates=()) -> tuple[list[str], object, dict[str, str]]:
+    """A table's ``(columns, rows, column_units)`` in physical units, as ``periodic`` and ``timeseries`` give them.
+
+    After each column of ``frequencies`` (kept in the model's units, as the run was asked) come
+    ``<column>_hz`` (:func:`frequency_hz`) and, when the model file names ``rpm_of``, ``<column>_rpm``
+    (:func:`frequency_rpm`); the columns of ``forces`` are converted in place to N and those of ``rates`` (per
+    unit of model time, as ``lambda1``) to 1/s; every other column is as the model gives it (``"model"``).
+    ``rows`` is any iterable of rows; the rows returned are converted one at a time (empty cells stay empty).
+    """
+    index = {c: k for k, c in enumerate(columns)}
+    freq = {index[c] for c in frequencies}
+    factor = {index[c]: scales["force"] for c in forces} | {index[c]: 1.0 / scales["time"] for c in rates}
+    unit = {index[c]: "N" for c in forces} | {index[c]: "1/s" for c in rates}
+    out, units = [], {}
+    for k, c in enumerate(columns):
+        out.append(c)
+        units[c] = unit.get(k, "model")
+        if k in freq:
+            extra = [(f"{c}_hz", "Hz")] + ([(f"{c}_rpm", "rpm")] if "rpm" in scales else [])
+            for name, u in extra:
+                out.append(name)
+                units[name] = u
+
+    def scaled(v, k):
+        return None if v is None else float(v) * factor[k]
+
+    def convert(row):
+        cells = []
+        for k, v in enumerate(row):
+            cells.append(scaled(v, k) if k in factor else v)
+            if k in freq:
+                cells.append(None if v is None else frequency_hz(v, scales))
+                if "rpm" in scales:
+                    cells.append(None if v is None else frequency_rpm(v, scales))
+        return cells
+
+    return out, (convert(r) for r in rows), units

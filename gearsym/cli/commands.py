@@ -242,7 +242,7 @@ def run_periodic(args) -> int:
 def add_resonance(sub) -> None:
     p = sub.add_parser("resonance", help="resonance curve by continuation, with stability and subharmonic branches")
     o.add(p, o.MODEL, o.OPTION, o.PARAM, o.RANGE, o.SUBHARMONICS, o.SET, o.STEPS, o.ARCLENGTH_STEP, o.GRAZING,
-          o.MESH_QUANTITIES, o.TABLE, o.FORMAT, o.PLOT, o.MAX_POINTS, o.TIME_LIMIT, o.QUIET)
+          o.MESH_QUANTITIES, o.TABLE, o.FORMAT, o.PLOT, o.UNITS, o.MAX_POINTS, o.TIME_LIMIT, o.QUIET)
     v.cross(p, o.format_agrees, needs=("out", "format"))
     v.cross(p, lambda a: v.steps_per_orbit(a.steps, max(o.resolved(a, "subharmonics"), default=1),
                                            "the largest --subharmonics"), needs=("steps", "subharmonics"))
@@ -266,6 +266,7 @@ def run_resonance(args) -> int:
                                 mesh_quantities=bool(args.mesh_quantities))
     if cont.mesh_quantities:
         system.require_meshes("mesh quantities (max force, K_v, contact loss, regime)")   # before the work
+    scales = system.physical_scales() if args.units == "physical" else None   # refused before the work
     interrupted = None
     line, shown = StatusLine(enabled=not args.quiet), []
 
@@ -291,12 +292,13 @@ def run_resonance(args) -> int:
         meta = model_meta(model, args.argv, args.option) | {
             "kind": "resonance curve", "param": args.param, "range": list(args.range), "params": system.params,
             "settings": settings.as_dict(), "continuation": settings_dict(cont),
-            "complete": interrupted is None and not problems, "problems": problems} | stop_meta(limits)
+            "complete": interrupted is None and not problems, "problems": problems, "units": args.units} | stop_meta(
+            limits)
         points = count_points(branches)
         written = []
         if points and (interrupted is None or args.out or args.plot):
             written = save_curve(branches, out=args.out, plot=args.plot, state_names=system.state_names,
-                                 param=args.param, title=model.title, meta=meta)
+                                 param=args.param, title=model.title, meta=meta, scales=scales)
     if interrupted is not None:
         where = f"saved to {', '.join(str(p) for p in written)}" if written else (
             "nothing saved (no --out or --plot)" if points else "nothing to save")

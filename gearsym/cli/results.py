@@ -58,32 +58,66 @@ def model_meta(model, argv: Sequence[str], options: dict | None) -> dict[str, An
 
 
 def save_curve(branches, *, out: Path | None, plot: Path | None, state_names: Sequence[str], param: str,
-               title: str, meta: dict[str, Any]) -> list[Path]:
-    """Write the branch table (with its sidecar) and the figure, those asked for; return the paths written."""
-    from gearsym.io.tables import write_branches
-
+               title: str, meta: dict[str, Any], scales: dict[str, float] | None = None) -> list[Path]:
+    """Write the branch table (with its sidecar, or as ``X.mat``) and the figure, those asked for; return the paths
+    written. With ``scales`` (``--units physical``) the table and the figure are in physical units
+    (:func:`in_units`)."""
     from gearsym.io.atomic import write_each
+    from gearsym.io.export import write_result
+    from gearsym.io.tables import MESH_COLUMNS, branch_columns, branch_ends, branch_meshes, branch_rows
 
     def figure() -> list[Path]:
         from gearsym.plot.resonance import plot_resonance
 
-        return [plot_resonance(branches, plot, param=param, title=title)]
+        shown, xlabel = figure_axis(branches, param, scales)
+        return [plot_resonance(shown, plot, param=param, title=title, xlabel=xlabel)]
 
-    def mat() -> tuple[Path]:   # --format mat: the same columns, rows and metadata in a MATLAB file
-        from gearsym.io.export import write_mat
-        from gearsym.io.tables import branch_columns, branch_ends, branch_meshes, branch_rows
-
-        return write_mat(out, branch_columns(param, state_names, branch_meshes(branches)), branch_rows(branches),
-                         meta | {"param": param, "branches": branch_ends(branches)})
+    def table() -> tuple[Path, ...]:
+        meshes = branch_meshes(branches)
+        columns, rows, extra = in_units(branch_columns(param, state_names, meshes), branch_rows(branches), scales,
+                                        params=(param,), forces=[f"{MESH_COLUMNS[0]}_{m}" for m in meshes])
+        return write_result(out, columns, rows, meta | extra | {"param": param, "branches": branch_ends(branches)})
 
     writers = []
-    if out is not None and out.suffix.lower() == ".mat":
-        writers.append(mat)
-    elif out is not None:
-        writers.append(lambda: write_branches(branches, out, state_names, meta | {"param": param}))
+    if out is not None:
+        writers.append(table)
     if plot is not None:
         writers.append(figure)
     return write_each(writers)
+
+
+def in_units(columns: list[str], rows, scales: dict[str, float] | None, *, params=(), forces=(), rates=()):
+    """A table's ``(columns, rows, meta)`` as ``--units`` asks: unchanged with ``scales`` ``None``; else
+    :func:`~gearsym.analysis.gear_quantities.table_in_units` (the columns of ``params`` that are the frequency get
+    Hz and rpm columns, ``forces`` in N, ``rates`` in 1/s), and the sidecar's ``column_units`` and ``physical``."""
+    from gearsym.analysis.gear_quantities import FREQUENCY, table_in_units
+
+    if scales is None:
+        return columns, rows, {}
+    frequencies = [c for c, name in zip(columns, _param_names(columns, params)) if name == FREQUENCY]
+    columns, rows, units = table_in_units(columns, rows, scales, frequencies=frequencies, forces=forces,
+                                          rates=rates)
+    return columns, rows, {"column_units": units, "physical": {"scales": dict(scales)}}
+
+
+def _param_names(columns: list[str], params) -> list[str | None]:
+    """The parameter each column holds (``None`` for the others): ``params`` maps a column to its parameter."""
+    params = dict(params) if isinstance(params, dict) else {c: c for c in params}
+    return [params.get(c) for c in columns]
+
+
+def figure_axis(branches, param: str, scales: dict[str, float] | None):
+    """The branches a resonance figure draws and its horizontal axis label: the model's (``None``: the plot's
+    default), or with ``scales`` and the frequency swept, the same branches with their values in Hz."""
+    from dataclasses import replace
+
+    from gearsym.analysis.gear_quantities import FREQUENCY, frequency_hz
+    from gearsym.plot.style import axis_label
+
+    if scales is None or param != FREQUENCY:
+        return branches, None
+    return ([replace(br, points=[replace(p, value=frequency_hz(p.value, scales)) for p in br.points])
+             for br in branches], axis_label("f", "Hz"))
 
 
 def count_points(branches) -> int:

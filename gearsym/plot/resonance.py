@@ -49,8 +49,10 @@ def stability_runs(points) -> list[tuple[str, list]]:
 
 
 def plot_resonance(branches: list[Branch], path: str | Path, *, param: str = "omega", title: str = "",
-                   ylabel: str = "amplitude A") -> Path:
+                   ylabel: str = "amplitude A", xlabel: str | None = None) -> Path:
     """Draw ``branches`` and save to ``path`` (PNG, SVG or PDF by suffix), atomically.
+
+    ``xlabel``: the horizontal axis label (default the symbol of ``param``).
 
     The figure is rendered in memory and written with
     :func:`gearsym.io.atomic.write_bytes`, so a previous figure survives a
@@ -59,10 +61,10 @@ def plot_resonance(branches: list[Branch], path: str | Path, *, param: str = "om
     path = Path(path)
     figure_format(path)   # before drawing: a bad suffix costs nothing
     with styled():
-        return _draw(branches, path, param=param, title=title, ylabel=ylabel)
+        return _draw(branches, path, param=param, title=title, ylabel=ylabel, xlabel=xlabel)
 
 
-def _draw(branches, path: Path, *, param: str, title: str, ylabel: str) -> Path:
+def _draw(branches, path: Path, *, param: str, title: str, ylabel: str, xlabel: str | None) -> Path:
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for br in branches:
         pts = br.points
@@ -85,7 +87,7 @@ def _draw(branches, path: Path, *, param: str, title: str, ylabel: str) -> Path:
     if any(label.startswith("grazing ") for label in shown):
         handles.append(plt.Line2D([], [], ls="", label="grazing", **GRAZING_MARKER))
     ax.legend(handles=handles, loc="best")
-    ax.set_xlabel(symbol(param))
+    ax.set_xlabel(symbol(param) if xlabel is None else xlabel)
     ax.set_ylabel(ylabel)
     if title:
         ax.set_title(title_lines(title))  # a model title is text, never mathtext
