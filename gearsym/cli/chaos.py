@@ -107,7 +107,7 @@ def add_bifurcation(sub) -> None:
              help="relative tolerance of a repeat of the Poincaré points (default 1e-6)")
     p.add_argument("--fixed-start", action="store_true",
                    help="every point from the same start state (--y0 or rest), run in parallel with --workers")
-    o.add(p, o.WORKERS, o.TABLE, o.FORMAT, o.PLOT, o.RESUME, o.OVERWRITE, o.MAX_POINTS, o.TIME_LIMIT)
+    o.add(p, o.WORKERS, o.TABLE, o.FORMAT, o.PLOT, o.UNITS, o.RESUME, o.OVERWRITE, o.MAX_POINTS, o.TIME_LIMIT)
     v.cross(p, o.format_agrees, needs=("out", "format"))
     v.plan(p, lambda a: partial_outputs(a) if a.fixed_start else [], needs=("out",))
     v.cross(p, _resume_cross, needs=("out",))
@@ -150,6 +150,7 @@ def run_bifurcation(args) -> int:
     from gearsym.errors import Interrupted, WorkerError
 
     model, system, coordinate = _build(args, forced=True, param=args.param, ends=args.range)
+    scales = system.physical_scales() if args.units == "physical" else None   # refused before the work
     settings = _settings(args)
     ss = SweepSettings(progress=not args.quiet, **o.given(args, "transient", "record", "lyapunov_periods", "settle"))
     cs = ClassifySettings(period_tol=args.period_tol, max_period=args.max_period)
@@ -161,7 +162,8 @@ def run_bifurcation(args) -> int:
     meta = model_meta(model, args.argv, args.option) | {
         "kind": "bifurcation diagram", "param": args.param, "range": list(args.range), "step": args.step,
         "sweep": "fixed" if args.fixed_start else sweep, "params": system.params, "settings": settings.as_dict(),
-        "sweep_settings": settings_dict(ss), "classify": settings_dict(cs), "section": "forcing phase 0 (t = k T)"}
+        "sweep_settings": settings_dict(ss), "classify": settings_dict(cs), "section": "forcing phase 0 (t = k T)",
+        "units": args.units}
     partial, earlier = open_partial(args, system, model, meta, settings=settings, ss=ss, cs=cs) \
         if args.fixed_start else (None, [])
     resumed = {} if partial is None else {"earlier": earlier,
@@ -182,29 +184,44 @@ def run_bifurcation(args) -> int:
     with DeferredSignals() as deferred:
         _summarise_sweep(table)
         meta |= {"complete": interrupted is None} | stop_meta(limits)
-        written = _save_sweep(table, args, meta, coordinate, model.title,
+        written = _save_sweep(table, args, meta, coordinate, model.title, scales=scales,
                               partial=partial if interrupted is None else None) if table.points else []
     if partial is not None and interrupted is not None:
         say(f"{partial.path} keeps the points done; continue with the same command and --resume", err=True)
     return _finish(interrupted, written, f"{len(table.points)} points", deferred, limits=limits)
 
 
-def _save_sweep(table, args, meta, coordinate, title, *, partial=None) -> list:
+def _save_sweep(table, args, meta, coordinate, title, *, scales=None, partial=None) -> list:
     """Write ``--out`` (through the partial table's :meth:`~gearsym.io.partial.PartialTable.finish` when there is
-    one, which then removes it) and ``--plot``."""
+    one, which then removes it) and ``--plot``; with ``scales`` (``--units physical``) both in physical units (the
+    partial table stays in the model's: :func:`~gearsym.cli.results.in_units`)."""
+    from dataclasses import replace
+
+    from gearsym.analysis.gear_quantities import FREQUENCY, frequency_hz
+    from gearsym.cli.results import in_units
     from gearsym.io.export import write_result
+    from gearsym.io.tables import MESH_COLUMNS
+
+    physical = scales is not None and table.param == FREQUENCY
 
     def figure() -> list:
         from gearsym.plot.bifurcation import plot_bifurcation
+        from gearsym.plot.style import axis_label
 
-        return [plot_bifurcation(table, args.plot, coordinate=coordinate, title=title,
-                                 ylim=None if args.ylim is None else tuple(sorted(args.ylim)))]
+        shown = replace(table, points=tuple(replace(p, value=frequency_hz(p.value, scales)) for p in table.points)) \
+            if physical else table
+        return [plot_bifurcation(shown, args.plot, coordinate=coordinate, title=title,
+                                 ylim=None if args.ylim is None else tuple(sorted(args.ylim)),
+                                 xlabel=axis_label("f", "Hz") if physical else None)]
 
+    columns, rows, extra = in_units(table.columns(), table.iter_rows(), scales, params=(table.param,),
+                                    forces=[f"{MESH_COLUMNS[0]}_{m}" for m in table.meshes],
+                                    rates=("lambda1", "lambda1_error"))
     writers = []
     if partial is not None:
-        writers.append(lambda: partial.finish(list(table.iter_rows()), meta))
+        writers.append(lambda: partial.finish(list(rows), meta | extra, columns=columns))
     elif args.out is not None:
-        writers.append(lambda: write_result(args.out, table.columns(), table.iter_rows(), meta))
+        writers.append(lambda: write_result(args.out, columns, rows, meta | extra))
     if args.plot is not None:
         writers.append(figure)
     return write_each(writers)

@@ -315,13 +315,16 @@ class PartialTable:
             os.close(self._fd)
             self._fd = None
 
-    def finish(self, rows: Sequence[Sequence[Any]], meta: Mapping[str, Any]) -> tuple[Path, Path]:
+    def finish(self, rows: Sequence[Sequence[Any]], meta: Mapping[str, Any], *,
+               columns: Sequence[str] | None = None) -> tuple[Path, Path]:
         """Write the complete table (``X.csv`` and ``X.json``, or ``X.mat``) atomically, then remove the partial
-        files."""
+        files. ``columns``: the complete table's, when they are not the partial table's (physical units add
+        columns)."""
         from gearsym.io.export import write_result
 
         self.close()
-        written = write_result(self.final, self.columns, rows, dict(meta) | {"definition": self.definition})
+        written = write_result(self.final, self.columns if columns is None else columns, rows,
+                               dict(meta) | {"definition": self.definition})
         for path in (self.path, self.sidecar):
             try:
                 path.unlink()

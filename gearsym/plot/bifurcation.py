@@ -23,12 +23,15 @@ NAMES = {"up": "sweep up", "down": "sweep down", "fixed": "fixed start"}
 
 
 def plot_bifurcation(table: SweepTable, path: str | Path, *, coordinate: int = 0, title: str = "",
-                     lyapunov_panel: bool = True, ylim: tuple[float, float] | None = None) -> Path:
+                     lyapunov_panel: bool = True, ylim: tuple[float, float] | None = None,
+                     xlabel: str | None = None) -> Path:
     """Draw ``table`` (state ``coordinate`` of the samples against the parameter) and save it to ``path``.
 
     ``ylim``: the vertical range of the diagram; samples outside it are not drawn, and the axis label says so.
+    ``xlabel``: the horizontal axis label (default the symbol of the parameter).
     """
     sweeps = [s for s in ("up", "down", "fixed") if table.sweep(s)]
+    xlabel = symbol(table.param) if xlabel is None else xlabel
     with paper_style():
         if lyapunov_panel:
             fig, (ax, bx) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True, gridspec_kw={"height_ratios": [3, 1]})
@@ -52,10 +55,10 @@ def plot_bifurcation(table: SweepTable, path: str | Path, *, coordinate: int = 0
         if bx is not None:
             bx.axhline(0.0, color="grey", lw=0.5)
             bx.set_ylabel(r"$\lambda_1$ per period")
-            bx.set_xlabel(symbol(table.param))
+            bx.set_xlabel(xlabel)
             fig.align_ylabels([ax, bx])
         else:
-            ax.set_xlabel(symbol(table.param))
+            ax.set_xlabel(xlabel)
         ax.set_ylabel(f"{symbol(table.state_names[coordinate])} at phase 0")
         if ylim is not None:
             ax.set_ylim(*ylim)
