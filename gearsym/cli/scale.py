@@ -61,7 +61,7 @@ def add_map(sub) -> None:
                         "over the orbit's period, or the recorded window for a motion with no period "
                         "(default period)")
     o.add(p, o.SET, o.STEPS, o.TRANSIENT_PERIODS, o.RECORD, o.MAX_PERIOD, o.WORKERS, o.SCHEDULER, o.TABLE, o.FORMAT,
-          o.PLOT, o.RESUME, o.OVERWRITE, o.MAX_POINTS, o.TIME_LIMIT, o.QUIET)
+          o.PLOT, o.UNITS, o.RESUME, o.OVERWRITE, o.MAX_POINTS, o.TIME_LIMIT, o.QUIET)
     v.cross(p, o.format_agrees, needs=("out", "format"))
     v.cross(p, lambda a: v.swept(a, {a.x[0]: "--x", a.y[0]: "--y"}), needs=("set", "x", "y"))
     v.plan(p, partial_outputs, needs=("out",))
@@ -175,6 +175,7 @@ def _map(args, executor) -> int:
     check_plane(system, x, y)
     if args.quantity in MESH_QUANTITIES:   # before the work, and before a partial table is written
         system.require_meshes(f"{args.quantity.replace('_', ' ')} (a map of a mesh quantity)")
+    scales = system.physical_scales() if args.units == "physical" else None   # refused before the work
     settings = Settings(steps=args.steps)
     plane = PlaneSettings(quantity=args.quantity, max_period=args.max_period, **o.given(args, "transient", "record"))
     columns = _columns(x.param, y.param, args.quantity)
@@ -185,7 +186,8 @@ def _map(args, executor) -> int:
     meta = model_meta(model, args.argv, args.option) | {
         "kind": "parameter plane", "x": {"param": x.param, "start": x.start, "stop": x.stop, "count": x.count},
         "y": {"param": y.param, "start": y.start, "stop": y.stop, "count": y.count}, "quantity": args.quantity,
-        "params": system.params, "settings": settings.as_dict(), "plane": plane.as_dict(), "ran_on": executor.where}
+        "params": system.params, "settings": settings.as_dict(), "plane": plane.as_dict(), "ran_on": executor.where,
+        "units": args.units}
 
     table = PartialTable(args.out, columns, definition) if args.out is not None else None
     earlier: list = []
@@ -200,11 +202,11 @@ def _map(args, executor) -> int:
                 say(notice, err=True)
             say(f"resuming {table.path}: {len(earlier)} of {total} points already done", err=True)
         else:
-            complete = _complete_table(args.out, columns, definition, _Rows(x, y, args.quantity, args.max_period),
-                                       total)
+            complete = None if scales is not None else _complete_table(   # a physical table is not read back
+                args.out, columns, definition, _Rows(x, y, args.quantity, args.max_period), total)
             if complete is not None:
                 say(f"{args.out} is already complete ({total} points); nothing to compute", err=True)
-                return _report(complete, x, y, args, model, system, table=None, meta=meta)
+                return _report(complete, x, y, args, model, system, table=None, meta=meta, scales=scales)
             say(f"no partial table {table.path}; computing every point", err=True)
     if table is not None:
         table.start(meta, keep=resumed, overwrite=args.overwrite)
@@ -244,24 +246,30 @@ def _map(args, executor) -> int:
     points = sorted(earlier + fresh, key=lambda p: p.index)
     if [p.index for p in points] != [item[0] for item in grid(x, y)]:  # pragma: no cover - a gearsym bug
         raise RuntimeError("the map's points do not cover its grid once each")
-    return _report(points, x, y, args, model, system, table=table, meta=meta)
+    return _report(points, x, y, args, model, system, table=table, meta=meta, scales=scales)
 
 
 def _row(point) -> list:
     return [point.index, point.ix, point.iy, point.x, point.y, point.value, point.label]
 
 
-def _report(points, x, y, args, model, system, *, table, meta) -> int:
-    from gearsym.cli.results import DeferredSignals
+def _report(points, x, y, args, model, system, *, table, meta, scales=None) -> int:
+    """Write the complete table and the figure; with ``scales`` (``--units physical``) both in physical units (the
+    partial table stays in the model's: :func:`~gearsym.cli.results.in_units`)."""
+    from gearsym.cli.results import DeferredSignals, in_units
     from gearsym.io.atomic import write_each
 
     written: list[Path] = []
     with DeferredSignals() as deferred:
         writers = []
         if table is not None:
-            writers.append(lambda: table.finish([_row(p) for p in points], meta | {"complete": True}))
+            model_columns = list(table.columns)
+            columns, rows, extra = in_units(model_columns, [_row(p) for p in points], scales,
+                                            params={model_columns[3]: x.param, model_columns[4]: y.param},
+                                            rates=[model_columns[5]] if args.quantity == "lambda1" else [])
+            writers.append(lambda: table.finish(list(rows), meta | extra | {"complete": True}, columns=columns))
         if args.plot is not None:
-            writers.append(lambda: [_plot(points, x, y, args, model)])
+            writers.append(lambda: [_plot(points, x, y, args, model, scales)])
         written += write_each(writers)
         _summary(points, args.quantity, x, y)
     for path in written:
@@ -271,18 +279,28 @@ def _report(points, x, y, args, model, system, *, table, meta) -> int:
     return 0
 
 
-def _plot(points, x, y, args, model) -> Path:
+def _plot(points, x, y, args, model, scales=None) -> Path:
     import numpy as np
 
+    from gearsym.analysis.gear_quantities import FREQUENCY, frequency_hz
     from gearsym.plot.plane import plot_plane
+    from gearsym.plot.style import axis_label
 
+    rate = 1.0 if scales is None or args.quantity != "lambda1" else 1.0 / scales["time"]
     values = np.full((y.count, x.count), np.nan)
     labels = [[""] * x.count for _ in range(y.count)]
     for p in points:
-        values[p.iy, p.ix] = p.value
+        values[p.iy, p.ix] = p.value * rate
         labels[p.iy][p.ix] = p.label
-    return plot_plane(x.values(), y.values(), values, labels, args.plot, xparam=x.param, yparam=y.param,
-                      quantity=args.quantity, title=model.title)
+
+    def axis(a):   # the values and the label of an axis: the frequency in Hz with physical units
+        if scales is None or a.param != FREQUENCY:
+            return list(a.values()), None
+        return [frequency_hz(v, scales) for v in a.values()], axis_label("f", "Hz")
+
+    (xs, xlabel), (ys, ylabel) = axis(x), axis(y)
+    return plot_plane(xs, ys, values, labels, args.plot, xparam=x.param, yparam=y.param, quantity=args.quantity,
+                      title=model.title, xlabel=xlabel, ylabel=ylabel, value_unit="1/s" if rate != 1.0 else "")
 
 
 def _summary(points, quantity: str, x, y) -> None:

@@ -32,20 +32,25 @@ def _label_order(labels: set[str]) -> list[str]:
 
 
 def plot_plane(xs: Sequence[float], ys: Sequence[float], values: np.ndarray, labels: Sequence[Sequence[str]],
-               path: str | Path, *, xparam: str, yparam: str, quantity: str, title: str = "") -> Path:
+               path: str | Path, *, xparam: str, yparam: str, quantity: str, title: str = "",
+               xlabel: str | None = None, ylabel: str | None = None, value_unit: str = "") -> Path:
     """Draw the plane and save it to ``path`` (PNG, SVG or PDF by suffix), atomically.
 
     ``values`` has shape ``(len(ys), len(xs))`` (``nan`` where there is no
     value); ``labels[iy][ix]`` is the motion label (``""`` for a point not
-    computed).
+    computed). ``xlabel``, ``ylabel``: the axis labels (default the
+    parameters' symbols); ``value_unit``: the unit of the values, shown in the
+    colour bar's label.
     """
     path = Path(path)
     figure_format(path)   # before drawing: a bad suffix costs nothing
+    labels_of = (symbol(xparam) if xlabel is None else xlabel, symbol(yparam) if ylabel is None else ylabel,
+                 QUANTITY_LABELS.get(quantity, quantity) + (f" ({value_unit})" if value_unit else ""))
     with styled():
-        return _draw(xs, ys, values, labels, path, xparam=xparam, yparam=yparam, quantity=quantity, title=title)
+        return _draw(xs, ys, values, labels, path, axes=labels_of, quantity=quantity, title=title)
 
 
-def _draw(xs, ys, values, labels, path, *, xparam, yparam, quantity, title) -> Path:
+def _draw(xs, ys, values, labels, path, *, axes, quantity, title) -> Path:
     from matplotlib.colors import TwoSlopeNorm
 
     values = np.asarray(values, dtype=float)
@@ -59,8 +64,8 @@ def _draw(xs, ys, values, labels, path, *, xparam, yparam, quantity, title) -> P
     cmap = plt.get_cmap("RdBu_r" if quantity == "lambda1" else "viridis").with_extremes(bad="lightgray")
     shown = left.imshow(np.ma.masked_invalid(values), origin="lower", aspect="auto", extent=extent, cmap=cmap,
                         interpolation="nearest", norm=norm)
-    fig.colorbar(shown, ax=left, label=QUANTITY_LABELS.get(quantity, quantity))
-    left.set_title(QUANTITY_LABELS.get(quantity, quantity) + " (gray: none)")
+    fig.colorbar(shown, ax=left, label=axes[2])
+    left.set_title(axes[2] + " (gray: none)")
 
     order = _label_order({lab for row in labels for lab in row})
     codes = np.array([[order.index(lab) for lab in row] for row in labels], dtype=float)
@@ -71,8 +76,8 @@ def _draw(xs, ys, values, labels, path, *, xparam, yparam, quantity, title) -> P
                  loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     right.set_title("motion")
     for ax in (left, right):
-        ax.set_xlabel(symbol(xparam))
-        ax.set_ylabel(symbol(yparam))
+        ax.set_xlabel(axes[0])
+        ax.set_ylabel(axes[1])
     if title:
         fig.suptitle(title_lines(title))  # a model title is text, never mathtext
     fig.tight_layout()
