@@ -214,7 +214,7 @@ def _save_sweep(table, args, meta, coordinate, title, *, scales=None, partial=No
                                  ylim=None if args.ylim is None else tuple(sorted(args.ylim)),
                                  xlabel=axis_label("f", "Hz") if physical else None)]
 
-    columns, rows, extra = in_units(table.columns(), table.iter_rows(), scales, params=(table.param,),
+    columns, rows, extra = in_units(table.columns(), table.iter_rows(), scales, params={table.param: table.param},
                                     forces=[f"{MESH_COLUMNS[0]}_{m}" for m in table.meshes],
                                     rates=("lambda1", "lambda1_error"))
     writers = []

@@ -75,7 +75,7 @@ def save_curve(branches, *, out: Path | None, plot: Path | None, state_names: Se
     def table() -> tuple[Path, ...]:
         meshes = branch_meshes(branches)
         columns, rows, extra = in_units(branch_columns(param, state_names, meshes), branch_rows(branches), scales,
-                                        params=(param,), forces=[f"{MESH_COLUMNS[0]}_{m}" for m in meshes])
+                                        params={param: param}, forces=[f"{MESH_COLUMNS[0]}_{m}" for m in meshes])
         return write_result(out, columns, rows, meta | extra | {"param": param, "branches": branch_ends(branches)})
 
     writers = []
@@ -86,24 +86,20 @@ def save_curve(branches, *, out: Path | None, plot: Path | None, state_names: Se
     return write_each(writers)
 
 
-def in_units(columns: list[str], rows, scales: dict[str, float] | None, *, params=(), forces=(), rates=()):
+def in_units(columns: list[str], rows, scales: dict[str, float] | None, *, params: dict[str, str], forces=(),
+             rates=()):
     """A table's ``(columns, rows, meta)`` as ``--units`` asks: unchanged with ``scales`` ``None``; else
-    :func:`~gearsym.analysis.gear_quantities.table_in_units` (the columns of ``params`` that are the frequency get
-    Hz and rpm columns, ``forces`` in N, ``rates`` in 1/s), and the sidecar's ``column_units`` and ``physical``."""
+    :func:`~gearsym.analysis.gear_quantities.table_in_units` (the columns that ``params`` maps to the frequency
+    parameter get Hz and rpm columns, ``forces`` in N, ``rates`` in 1/s), and the sidecar's ``units``,
+    ``column_units`` and ``physical``."""
     from gearsym.analysis.gear_quantities import FREQUENCY, table_in_units
 
     if scales is None:
         return columns, rows, {}
-    frequencies = [c for c, name in zip(columns, _param_names(columns, params)) if name == FREQUENCY]
+    frequencies = [c for c, name in params.items() if name == FREQUENCY]
     columns, rows, units = table_in_units(columns, rows, scales, frequencies=frequencies, forces=forces,
                                           rates=rates)
-    return columns, rows, {"column_units": units, "physical": {"scales": dict(scales)}}
-
-
-def _param_names(columns: list[str], params) -> list[str | None]:
-    """The parameter each column holds (``None`` for the others): ``params`` maps a column to its parameter."""
-    params = dict(params) if isinstance(params, dict) else {c: c for c in params}
-    return [params.get(c) for c in columns]
+    return columns, rows, {"units": "physical", "column_units": units, "physical": {"scales": dict(scales)}}
 
 
 def figure_axis(branches, param: str, scales: dict[str, float] | None):
