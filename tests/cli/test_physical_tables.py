@@ -54,8 +54,9 @@ def _check(a, b, meta, sc, *, hz=(), forces=(), rates=()):
     assert "omega_rpm" not in b[0]   # kahraman_sdof names no rpm_of
 
 
-def test_a_physical_bifurcation_table_is_the_dimensionless_one_times_the_scales(tmp_path):
-    a, b, meta = _both(tmp_path, BIFURCATION)
+@pytest.mark.parametrize("mode", [[], ["--fixed-start"]])   # a sweep, and a fixed start's partial table finished
+def test_a_physical_bifurcation_table_is_the_dimensionless_one_times_the_scales(tmp_path, mode):
+    a, b, meta = _both(tmp_path, [*BIFURCATION, *mode])
     _check(a, b, meta, _scales("kahraman_sdof"), hz=("omega",), forces=("max_force_m",),
            rates=("lambda1", "lambda1_error"))
     assert list(b[0])[:3] == ["sweep", "omega", "omega_hz"]
@@ -111,3 +112,21 @@ def test_physical_units_of_a_model_without_physical_parameters_are_refused_befor
     assert code == 2, err
     assert len(err) == 1 and "no physical parameters (no masses, mesh stiffness or length scale)" in err[0], err
     assert "Traceback" not in err[0] and not any(tmp_path.iterdir())
+
+
+def test_table_in_units_adds_hz_and_rpm_after_the_frequency_and_scales_forces_and_rates_in_place():
+    from gearsym.analysis.gear_quantities import table_in_units
+
+    scales = {"time": 0.25, "length": 1e-4, "force": 40.0, "rpm": 3.0}
+    columns, rows, units = table_in_units(["omega", "x", "max_force_m", "lambda1"],
+                                          [[2.0, 7.0, 1.5, -0.5], [None, 7.0, None, float("nan")]], scales,
+                                          frequencies=["omega"], forces=["max_force_m"], rates=["lambda1"])
+    assert columns == ["omega", "omega_hz", "omega_rpm", "x", "max_force_m", "lambda1"]
+    first, second = list(rows)
+    assert first == pytest.approx([2.0, 2.0 / 0.25 / (2 * math.pi), 6.0, 7.0, 60.0, -2.0], rel=1e-15)
+    assert second[:5] == [None, None, None, 7.0, None] and math.isnan(second[5])   # empty cells stay empty
+    assert units == {"omega": "model", "omega_hz": "Hz", "omega_rpm": "rpm", "x": "model", "max_force_m": "N",
+                     "lambda1": "1/s"}
+    columns, _, units = table_in_units(["omega"], [], {"time": 1.0, "length": 1.0, "force": 1.0},
+                                       frequencies=["omega"])
+    assert columns == ["omega", "omega_hz"] and "omega_rpm" not in units   # no rpm_of, no rpm column
