@@ -54,7 +54,7 @@ def _check(a, b, meta, sc, *, hz=(), forces=(), rates=()):
     assert "omega_rpm" not in b[0]   # kahraman_sdof names no rpm_of
 
 
-@pytest.mark.parametrize("mode", [[], ["--fixed-start"]])   # a sweep, and a fixed start's partial table finished
+@pytest.mark.parametrize("mode", [[], pytest.param(["--fixed-start"], marks=pytest.mark.slow)])   # a sweep, and a fixed start's partial table finished
 def test_a_physical_bifurcation_table_is_the_dimensionless_one_times_the_scales(tmp_path, mode):
     a, b, meta = _both(tmp_path, [*BIFURCATION, *mode])
     _check(a, b, meta, _scales("kahraman_sdof"), hz=("omega",), forces=("max_force_m",),
