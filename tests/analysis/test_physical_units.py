@@ -117,6 +117,12 @@ def test_rpm_is_the_shaft_speed_of_the_member_the_file_names():
                                                                                             rel=1e-12)
     assert pickle.loads(pickle.dumps(system)).rpm_of == "pinion"
     assert frequency_rpm(1.0, _scales("kahraman_sdof")) is None   # a file that names no member has no rpm
+    # Huang & Xiong's pair: the driving pinion p of 45 teeth
+    f = tomllib.loads((BUILTIN / "micro_segment.toml").read_text(encoding="utf-8"))
+    assert f["operating"]["rpm_of"] == "p" == f["meshes"]["m"]["a"] and f["meshes"]["m"]["teeth_a"] == 45
+    pair = gear("micro_segment")
+    expected = f["operating"]["mesh_frequency"]["value"] / 45 * 60 / (2 * math.pi)
+    assert frequency_rpm(pair.params["omega"], pair.physical_scales()) == pytest.approx(expected, rel=1e-12)
 
 
 def _with_operating(name: str, **extra) -> str:
