@@ -18,8 +18,27 @@ never stopped writes it, and the partial files are removed.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 from gearsym.io.terminal import say
+
+REGIMES = ("no-impact", "single-sided", "double-sided")
+
+
+class TableMesh(NamedTuple):
+    """A mesh's cells of a fixed-start point read back from its partial table: what the table shows of its
+    :class:`~gearsym.analysis.gear_quantities.MeshSummary`, and all that the complete table needs again."""
+
+    mesh: str
+    max_force: float
+    dynamic_factor: float
+    contact_loss: float
+    regime: str
+
+
+def table_meshes(system, ss) -> tuple[str, ...]:
+    """The meshes a diagram's table has columns for (as :func:`~gearsym.analysis.sweep.bifurcation_diagram`)."""
+    return tuple(system.mesh_names) if ss.mesh_quantities else ()
 
 
 class FixedRows:
@@ -36,23 +55,27 @@ class FixedRows:
         The samples a point keeps and the longest period a label may name.
     """
 
-    def __init__(self, system, param: str, values, *, record: int, max_period: int):
+    def __init__(self, system, param: str, values, *, record: int, max_period: int, meshes: tuple[str, ...] = ()):
         self.system, self.param, self.record, self.max_period = system, param, record, max_period
         self.values = {repr(float(v)): float(v) for v in values}
         self.n = system.n_state
+        self.meshes = tuple(meshes)
+        self.width = 3 + self.n + 6 + (4 * len(self.meshes) + 1 if self.meshes else 0)
         self.rows: dict[float, list[list[str]]] = {}
 
     def __call__(self, row: dict[str, str]) -> str | None:
         from gearsym.analysis.classify import label_period
 
         cells = list(row.values())
-        if len(cells) != 3 + self.n + 6 or cells[0] != "fixed":
+        if len(cells) != self.width or cells[0] != "fixed":
             return "is not a row of a fixed-start diagram"
         value = self.values.get(cells[1])
         if value is None:
             return f"has {self.param} = {cells[1][:40]}, not a value of this range"
         sample, states, (label, period, lam, lam_per_period, lam_error, _) = \
-            cells[2], cells[3:3 + self.n], cells[3 + self.n:]
+            cells[2], cells[3:3 + self.n], cells[3 + self.n:3 + self.n + 6]
+        if self._mesh_values(cells[3 + self.n + 6:]) is None:
+            return "has mesh quantities that are not numbers and a regime"
         if sample != "" and not (sample.isascii() and sample.isdigit() and int(sample) < self.record):
             return f"has sample '{sample[:40]}', not one of 0 to {self.record - 1}"
         try:
@@ -91,8 +114,10 @@ class FixedRows:
         n = self.n
         tails = {tuple(r[3 + n:]) for r in rows}
         if len(tails) != 1:
-            return None, "has rows with different labels, periods, exponents or reasons"
-        label, period, lam, lam_per_period, lam_error, reason = next(iter(tails))
+            return None, "has rows with different labels, periods, exponents, reasons or mesh quantities"
+        tail = next(iter(tails))
+        label, period, lam, lam_per_period, lam_error, reason = tail[:6]
+        quantities = self._mesh_values(tail[6:])
         failed = rows[0][2] == ""
         if failed and len(rows) != 1:
             return None, "has more than one row without samples"
@@ -109,7 +134,25 @@ class FixedRows:
         samples = np.empty((0, n)) if failed else np.array([[float(x) for x in r[3:3 + n]] for r in rows])
         motion = Motion(label, int(period), reason)
         return SweepPoint("fixed", value, motion, samples, lam_value, float(lam_error), T,
-                          np.full(n, math.nan)), None
+                          np.full(n, math.nan), *quantities), None
+
+    def _mesh_values(self, cells):
+        """``(quantities, quantities_over)`` of a row's mesh cells (``((), "")`` without meshes); None if unsound."""
+        if not self.meshes:
+            return () if not cells else None, ""
+        found = []
+        for k, mesh in enumerate(self.meshes):
+            four = cells[4 * k:4 * k + 4]
+            if all(c == "" for c in four):
+                continue
+            try:
+                numbers = [float(c) for c in four[:3]]
+            except ValueError:
+                return None
+            if four[3] not in REGIMES:
+                return None
+            found.append(TableMesh(mesh, *numbers, four[3]))
+        return tuple(found), cells[-1]
 
 
 
@@ -134,11 +177,13 @@ def open_partial(args, system, model, meta: dict, *, settings, ss, cs):
                   "y0": None if args.y0 is None else [float(v) for v in args.y0], "settings": settings.as_dict(),
                   "sweep_settings": {k: v for k, v in settings_dict(ss).items() if k != "progress"},
                   "classify": settings_dict(cs)}
-    table = PartialTable(args.out, SweepTable(args.param, (), system.state_names).columns(), definition)
+    meshes = table_meshes(system, ss)
+    table = PartialTable(args.out, SweepTable(args.param, (), system.state_names, meshes=meshes).columns(),
+                         definition)
     earlier: list = []
     found = None
     if args.resume:
-        check = FixedRows(system, args.param, values, record=ss.record, max_period=cs.max_period)
+        check = FixedRows(system, args.param, values, record=ss.record, max_period=cs.max_period, meshes=meshes)
         found = table.resume(max_rows=2 * len(values) * ss.record, check=check)   # room for points done twice
         if found is None:
             say(f"no partial table {table.path}; computing every point", err=True)
@@ -152,14 +197,14 @@ def open_partial(args, system, model, meta: dict, *, settings, ss, cs):
     return table, earlier
 
 
-def point_writer(table, param: str, state_names):
+def point_writer(table, param: str, state_names, meshes: tuple[str, ...] = ()):
     """``on_point`` of :func:`~gearsym.analysis.sweep.bifurcation_diagram`: a finished point's rows, appended."""
     from gearsym.analysis.sweep import SweepTable
 
     def write(point) -> None:
-        for row in SweepTable(param, (point,), tuple(state_names)).iter_rows():
+        for row in SweepTable(param, (point,), tuple(state_names), meshes=tuple(meshes)).iter_rows():
             table.append(row)
     return write
 
 
-__all__ = ["FixedRows", "open_partial", "point_writer"]
+__all__ = ["FixedRows", "TableMesh", "open_partial", "point_writer", "table_meshes"]

@@ -160,3 +160,22 @@ def test_earlier_points_are_for_fixed_start_and_must_be_values_of_the_range():
     with pytest.raises(SettingsError, match="two earlier points at 0.5"):
         bifurcation_diagram(system, start=0.5, stop=0.7, step=0.1, ss=quick, fixed_start=True,
                             earlier=first.points[:1] * 2)
+
+
+def test_a_gear_train_resumes_with_its_mesh_quantities(tmp_path, computed, capsys):
+    """A gear train's table has each mesh's max force, K_v, contact loss and regime: the partial table keeps them,
+    and the resumed table is the uninterrupted one, byte for byte."""
+    run = ["bifurcation", "kahraman_sdof", "--range", "0.8", "1.2", "--step", "0.1", "--fixed-start", "--transient",
+           "40", "--record", "4", "--max-period", "2", "--lyapunov-periods", "0", "--settle", "0", "--steps", "128",
+           "--quiet"]
+    reference = tmp_path / "ref.csv"
+    assert main([*run, "--out", str(reference)]) == 0
+    header = rows_of(reference)[0]
+    assert {"max_force_m", "K_v_m", "contact_loss_m", "regime_m", "quantities_over"} <= set(header)
+    out = tmp_path / "d.csv"
+    assert main([*run, "--out", str(out), "--max-points", "2"]) == 5
+    assert len(rows_of(partial_path(out))) == 2 * 4 and "regime_m" in rows_of(partial_path(out))[0]
+    computed.clear()
+    assert main([*run, "--out", str(out), "--resume"]) == 0
+    assert "2 of 5 points already done" in capsys.readouterr().err and len(computed) == 3
+    assert out.read_bytes() == reference.read_bytes()
