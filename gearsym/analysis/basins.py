@@ -98,7 +98,8 @@ class BasinSettings:
     def sweep(self, *, transient: int | None = None) -> SweepSettings:
         """The per-start work as the sweep's settings."""
         return SweepSettings(transient=self.transient if transient is None else transient, record=self.record, lyapunov_periods=self.lyapunov_periods,
-                             settle=self.settle, bound=self.bound, mesh_quantities=False)
+                             settle=self.settle, bound=self.bound, mesh_quantities=False,
+                             stop_early=False)   # the full transient, as the lanes run it
 
 
 @dataclass(frozen=True)

@@ -287,7 +287,8 @@ def evaluate_lanes(systems: list[System], settings: Settings, plane: PlaneSettin
 def _sweep_settings(plane: PlaneSettings) -> tuple[SweepSettings, ClassifySettings]:
     ss = SweepSettings(transient=plane.transient, record=plane.record, settle=0,
                        lyapunov_periods=plane.record if plane.quantity == "lambda1" else 0,
-                       mesh_quantities=plane.quantity in MESH_QUANTITIES)
+                       mesh_quantities=plane.quantity in MESH_QUANTITIES,
+                       stop_early=False)   # the full transient, as the lanes run it
     return ss, ClassifySettings(period_tol=plane.tol, max_period=plane.max_period)
 
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import pickle
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -61,6 +61,12 @@ class SweepSettings:
     lyapunov_periods : int
         Periods of tangent dynamics for the exponent of a point with no period
         (0: none, and such a point is ``unresolved``).
+    stop_early : bool
+        Stop the transient (and each settle chunk) once a block of ``record`` periods repeats: after each block
+        of ``record`` stroboscopic samples, the transient ends when the block has a period up to ``max_period``
+        to :data:`STOP_MARGIN` times ``period_tol`` (default on; off: always the full ``transient``). A point
+        whose transient stops this way is then recorded and labelled as before, and its reason says how many
+        periods its transient took. A point with no period runs the full transient, as without it.
     settle : int
         Forcing periods (at most) that a point labelled ``quasi-periodic`` or
         ``unresolved`` after the transient is integrated further, in doubling
@@ -82,6 +88,7 @@ class SweepSettings:
     record: int = 32
     lyapunov_periods: int = 1000
     settle: int = 10000
+    stop_early: bool = True
     bound: float = 1e6
     progress: bool = False
     mesh_quantities: bool = True
@@ -91,7 +98,7 @@ class SweepSettings:
         check_fields(problems, {f.name: getattr(self, f.name) for f in fields(self)}, {
             "transient": ("whole", 0, 10**8), "record": ("whole", 2, 10**6), "lyapunov_periods": ("whole", 0, 10**8),
             "settle": ("whole", 0, 10**8), "bound": ("positive",), "progress": ("flag",),
-            "mesh_quantities": ("flag",)})
+            "mesh_quantities": ("flag",), "stop_early": ("flag",)})
         if not problems and self.lyapunov_periods and self.lyapunov_periods < 20:
             problems.append(f"lyapunov_periods = {self.lyapunov_periods}: at least 20 (one per block of the error "
                             "estimate), or 0 for none")
@@ -278,9 +285,9 @@ def periods_per_call(system: System, settings: Settings) -> int:
 
 
 def _periods(system: System, y, T: float, count: int, settings: Settings, bound: float, *,
-             keep: bool, what: str) -> tuple[np.ndarray, np.ndarray | None]:
+             keep: bool, what: str, offset: int = 0) -> tuple[np.ndarray, np.ndarray | None]:
     """The state after ``count`` forcing periods and, if ``keep``, the state at each period's end; the bound
-    checked after each call."""
+    checked after each call (``offset``: periods done before, for the message)."""
     samples = np.empty((count, system.n_state)) if keep else None
     per = periods_per_call(system, settings)
     done, spp = 0, period_steps(system, settings)
@@ -302,6 +309,32 @@ def _run(system: System, y, T: float, periods: int, settings: Settings, bound: f
     each integrator call."""
     return _periods(system, y, T, periods, settings, bound, keep=False,
                     what="after {done} periods of the transient")[0]
+
+
+STOP_MARGIN = 1e-3
+"""An early-stopped transient (``SweepSettings.stop_early``) ends on a block that repeats to this fraction of
+``period_tol``. A repeat of a longer period can come first: a slowly decaying perturbation that turns
+nearly a whole number of times in ``n`` periods repeats every ``n`` long before it repeats every period
+(``|1 - mu^n|`` much below ``|1 - mu|``). The margin leaves the record after the stop repeating with the
+period the full transient would show unless ``|1 - mu^n| < 1e-3 |1 - mu|``."""
+
+
+def _transient(system, y, T: float, count: int, settings: Settings, bound: float, *, ss: SweepSettings,
+               cs: ClassifySettings) -> tuple[np.ndarray, int]:
+    """``(state, periods run)``: :func:`_run` for ``count`` periods, or with ``ss.stop_early`` in blocks of
+    ``ss.record`` periods until a whole block has a period up to ``cs.max_period`` to
+    ``STOP_MARGIN * cs.period_tol`` (:func:`~gearsym.analysis.classify.detect_period`)."""
+    if not ss.stop_early:
+        return _run(system, y, T, count, settings, bound), count
+    done = 0
+    while done < count:
+        m = min(ss.record, count - done)
+        y, samples = _periods(system, y, T, m, settings, bound, keep=True, offset=done,
+                              what="after {done} periods of the transient")
+        done += m
+        if m == ss.record and detect_period(samples, tol=STOP_MARGIN * cs.period_tol, max_period=cs.max_period):
+            break
+    return y, done
 
 
 class _Divergent(Exception):
@@ -357,11 +390,16 @@ def sweep_point(system: System, y0, *, sweep: str, value: float, settings: Setti
     except AperiodicForcingError as err:
         return SweepPoint(sweep, value, Motion("failed", 0, str(err)), empty, nan, nan, T, np.full(n, nan))
     try:
-        y = _run(system, np.array(y0, dtype=float), T, ss.transient, settings, ss.bound)
+        y, used = _transient(system, np.array(y0, dtype=float), T, ss.transient, settings, ss.bound, ss=ss, cs=cs)
         samples = _record(system, y, T, ss.record, settings, ss.bound)
     except (_Divergent, IntegrationError) as why:
         return failed_point(system, why, sweep=sweep, value=value)
-    return point_of_samples(system, samples, sweep=sweep, value=value, settings=settings, ss=ss, cs=cs)
+    point = point_of_samples(system, samples, sweep=sweep, value=value, settings=settings, ss=ss, cs=cs)
+    if used < ss.transient:
+        m = point.motion
+        point = replace(point, motion=Motion(m.label, m.period, f"{m.reason} (transient stopped after {used} "
+                                                                 "periods: a block repeated)"))
+    return point
 
 
 def failed_point(system: System, why: Exception, *, sweep: str, value: float) -> SweepPoint:
@@ -386,9 +424,10 @@ def point_of_samples(system: System, samples: np.ndarray, *, sweep: str, value: 
         while motion.label in SETTLING and extra < ss.settle:
             # neither periodic nor chaotic: integrate on, doubling, until a period shows or settle is spent
             step = min(chunk, ss.settle - extra)
-            samples = _record(system, _run(system, y, T, step, settings, ss.bound), T, ss.record, settings, ss.bound)
+            y, used = _transient(system, y, T, step, settings, ss.bound, ss=ss, cs=cs)
+            samples = _record(system, y, T, ss.record, settings, ss.bound)
             y = samples[-1]
-            extra += step
+            extra += used
             chunk *= 2
             if detect_period(samples, tol=cs.period_tol, max_period=cs.max_period) or extra >= ss.settle:
                 motion, samples, lam, err, y = _measure(system, samples, T, settings, ss, cs)

@@ -215,7 +215,8 @@ def _bifurcation(job, out, model, system) -> None:
 
     ss = SweepSettings(transient=job.get("transient", 1000), record=job.get("record", 32),
                        lyapunov_periods=job.get("lyapunov_periods", 1000), settle=job.get("settle", 10000),
-                       mesh_quantities=False)   # the paper's columns only
+                       mesh_quantities=False,   # the paper's columns only
+                       stop_early=False)   # the full transient, as the stored reproductions were made
     table = bifurcation_diagram(system, param=job.get("param", "omega"), start=job.get("start"),
                                 stop=job.get("stop"), step=job.get("step"), sweep=job.get("sweep", "up"),
                                 settings=_settings(), ss=ss)

@@ -182,6 +182,7 @@ def test_an_autonomous_model_has_no_stroboscopic_diagram():
     ({"record": 1}, "record must be a whole number in \\[2, 1000000\\]"),
     ({"lyapunov_periods": 5}, "at least 20"),
     ({"bound": -1.0}, "bound must be a positive finite number"),
+    ({"stop_early": 1}, "stop_early"),
 ])
 def test_bad_sweep_settings_are_refused(kwargs, match):
     with pytest.raises(SettingsError, match=match):
@@ -202,6 +203,29 @@ def test_a_slow_transient_is_integrated_on_until_its_period_shows():
                                                                                          settle=20000)).points[0]
     assert settled.label == "period-1" and "more periods of transient" in settled.motion.reason
     assert settled.lambda1 == pytest.approx(-0.002, abs=1e-6)    # log|mu| / T = -zeta for x'' + 2 zeta x' + x
+
+
+def test_an_early_stopped_transient_ends_on_the_exact_steady_state():
+    """x'' + 2 zeta x' + x = cos(omega t): the steady state at phase 0 is x = A, x' = omega B with
+    (1 - omega^2) A + 2 zeta omega B = 1 and (1 - omega^2) B = 2 zeta omega A. From rest a perturbation of
+    size ~1.75 decays by r = exp(-zeta T) = 0.59 per period. The blocks of 32 periods must repeat to
+    STOP_MARGIN * 1e-6 (1 + 1.75) = 2.75e-9: the first moves by ~r, the second (periods 33-64) by about
+    2 * 1.75 r^32 ~ 2e-7, the third by 2 * 1.75 r^64 ~ 1e-14. So the transient stops after 96 periods of the
+    1000, and the state is the steady state to the RK4 error."""
+    zeta, omega = 0.1, 1.2
+    s = ode("linear_oscillator").with_params(zeta=zeta, omega=omega)
+    a, b = np.linalg.solve([[1 - omega**2, 2 * zeta * omega], [-2 * zeta * omega, 1 - omega**2]], [1.0, 0.0])
+    exact = np.array([a, omega * b])
+    ss = SweepSettings(transient=1000, record=32, lyapunov_periods=0, mesh_quantities=False)
+    early = bifurcation_diagram(s, start=omega, stop=omega + 0.01, step=0.01, ss=ss).points[0]
+    assert early.label == "period-1" and "transient stopped after 96 periods" in early.motion.reason
+    assert np.max(np.abs(early.samples - exact)) < 1e-7
+    full = bifurcation_diagram(s, start=omega, stop=omega + 0.01, step=0.01,
+                               ss=SweepSettings(transient=1000, record=32, lyapunov_periods=0, stop_early=False,
+                                                mesh_quantities=False)).points[0]
+    assert full.label == "period-1" and "transient stopped" not in full.motion.reason
+    assert np.max(np.abs(full.samples - exact)) < 1e-9   # 1000 periods: r^1000 is far below the RK4 error
+    assert early.lambda1 == pytest.approx(-zeta, abs=1e-6) and full.lambda1 == pytest.approx(-zeta, abs=1e-6)
 
 
 def test_many_periods_per_call_give_the_states_of_one_call_per_period(monkeypatch):
