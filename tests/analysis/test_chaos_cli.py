@@ -39,6 +39,25 @@ def test_bifurcation_writes_a_table_a_sidecar_and_a_figure(tmp_path, capsys):
     assert "point/s" not in captured.err   # standard error is not a terminal: no progress bar
 
 
+def test_full_transient_gives_the_labels_and_orbits_of_the_early_stop(tmp_path, capsys):
+    """The gate oscillator (switching): by default each point's transient stops on a repeating block (its reason
+    says so); --full-transient runs all 400 periods; the labels agree and the orbits agree to period_tol."""
+    tables = {}
+    for name, extra in (("early", []), ("full", ["--full-transient"])):
+        out = tmp_path / f"{name}.csv"
+        args = ["bifurcation", GATE, "--range", "0.5", "1.0", "--step", "0.25", "--transient", "400", "--record",
+                "8", "--max-period", "4", "--lyapunov-periods", "0", "--out", str(out), *extra]
+        assert main(args) == 0, capsys.readouterr().err
+        tables[name] = rows_of(out)
+        assert json.loads(out.with_suffix(".json").read_text())["sweep_settings"]["stop_early"] is (name == "early")
+    early, full = tables["early"], tables["full"]
+    assert [r["label"] for r in early] == [r["label"] for r in full] and {r["label"] for r in full} == {"period-1"}
+    assert all("transient stopped after" in r["reason"] for r in early)
+    assert not any("transient stopped" in r["reason"] for r in full)
+    for a, b in zip(early, full):
+        assert abs(float(a["x"]) - float(b["x"])) <= 1e-6 * (1 + abs(float(b["x"])))
+
+
 def test_fixed_start_on_two_workers(tmp_path, capsys):
     out = tmp_path / "f.csv"
     code = main(["bifurcation", GATE, "--range", "0.5", "1.0", "--step", "0.25", *QUICK, "--fixed-start",
