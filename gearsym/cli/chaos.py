@@ -12,7 +12,7 @@ written atomically; an interrupted sweep saves the points it finished.
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from gearsym.cli import options as o
 from gearsym.cli import validate as v
@@ -103,13 +103,13 @@ def add_bifurcation(sub) -> None:
     p.add_argument("--sweep", choices=("up", "down", "both"), default=None,
                    help="sweep direction(s) (default up); the state carries from point to point")
     o.add(p, o.TRANSIENT_PERIODS, o.RECORD, o.LYAPUNOV_PERIODS, o.SETTLE, o.MAX_PERIOD)
+    p.add_argument("--full-transient", action="store_true",
+                   help="always integrate the whole --transient (and each settle chunk); by default a point's "
+                        "transient stops once a block of --record periods repeats to a thousandth of --period-tol")
     v.option(p, "--period-tol", rule=v.fraction, default="1e-6",
              help="relative tolerance of a repeat of the Poincaré points (default 1e-6)")
     p.add_argument("--fixed-start", action="store_true",
                    help="every point from the same start state (--y0 or rest), run in parallel with --workers")
-    p.add_argument("--full-transient", action="store_true",
-                   help="always integrate the whole --transient (and each settle chunk); by default a point's "
-                        "transient stops once a block of --record periods repeats to a tenth of --period-tol")
     o.add(p, o.WORKERS, o.TABLE, o.FORMAT, o.PLOT, o.RESUME, o.OVERWRITE, o.MAX_POINTS, o.TIME_LIMIT)
     v.cross(p, o.format_agrees, needs=("out", "format"))
     v.plan(p, lambda a: partial_outputs(a) if a.fixed_start else [], needs=("out",))
@@ -154,9 +154,10 @@ def run_bifurcation(args) -> int:
 
     model, system, coordinate = _build(args, forced=True, param=args.param, ends=args.range)
     settings = _settings(args)
-    ss = SweepSettings(progress=not args.quiet, stop_early=not args.full_transient,
-                       **o.given(args, "transient", "record", "lyapunov_periods", "settle"))
+    ss = SweepSettings(progress=not args.quiet, **o.given(args, "transient", "record", "lyapunov_periods", "settle"))
     cs = ClassifySettings(period_tol=args.period_tol, max_period=args.max_period)
+    if args.full_transient:
+        ss = replace(ss, stop_early=False)
     sweep = args.sweep or "up"
     executor = Executor(workers=args.workers)
     source = ModelRef(args.model, tuple(sorted((args.option or {}).items())), system.backend)
