@@ -1,7 +1,8 @@
 """Brute-force bifurcation diagrams: sweep a parameter up and down, label the motion at every point.
 
 At each parameter value the system is integrated for ``transient`` forcing
-periods, then ``record`` stroboscopic samples are taken at forcing phase 0
+periods (by default only until a block of ``record`` periods repeats:
+``SweepSettings.stop_early``), then ``record`` stroboscopic samples are taken at forcing phase 0
 (``t = k T``). The samples give the period ``n`` (:mod:`gearsym.analysis.classify`);
 the largest Lyapunov exponent comes from the Floquet multipliers of that
 orbit (``log |mu_max| / (n T)``, from one variational integration over
