@@ -273,6 +273,13 @@ class UsageError(InputError):
     """
 
 
+class FigureOptionError(InputError):
+    """A figure option of a plot function (``title``, ``size``, ``style``) that is of the wrong kind or out of
+    range: a size not two finite numbers of inches within the bounds, a title that is not one printable line, an
+    unknown style. Raised before anything is drawn or written (the command line checks ``--title``, ``--size``
+    and ``--style`` with the same rules and exits with 2)."""
+
+
 class OutputError(GearsymError):
     """A result that could not be written (no space, no permission, ...).
 

@@ -106,6 +106,7 @@ def add_bifurcation(sub) -> None:
     p.add_argument("--fixed-start", action="store_true",
                    help="every point from the same start state (--y0 or rest), run in parallel with --workers")
     o.add(p, o.WORKERS, o.TABLE, o.FORMAT, o.PLOT, o.MAX_POINTS, o.TIME_LIMIT)
+    o.add_figure(p)
     v.cross(p, o.format_agrees, needs=("out", "format"))
     v.option(p, "--ylim", rule=v.distinct_pair, nargs=2, default=None, metavar=("LO", "HI"),
              help="vertical range of the figure's diagram (default: all samples)")
@@ -170,8 +171,8 @@ def _save_sweep(table, args, meta, coordinate, title) -> list:
     def figure() -> list:
         from gearsym.plot.bifurcation import plot_bifurcation
 
-        return [plot_bifurcation(table, args.plot, coordinate=coordinate, title=title,
-                                 ylim=None if args.ylim is None else tuple(sorted(args.ylim)))]
+        return [plot_bifurcation(table, args.plot, coordinate=coordinate,
+                                 ylim=None if args.ylim is None else tuple(sorted(args.ylim)), **o.figure(args, title))]
 
     writers = []
     if args.out is not None:
@@ -237,6 +238,7 @@ def add_poincare(sub) -> None:
              help="give up after this many periods (model time) without enough crossings (default 100000)")
     p.add_argument("--no-lyapunov", action="store_true", help="skip the largest exponent")
     o.add(p, o.JSON, o.TABLE, o.FORMAT, o.PLOT, o.TIME_LIMIT)
+    o.add_figure(p)
     v.cross(p, o.format_agrees, needs=("out", "format"))
     p.set_defaults(run=run_poincare)
 
@@ -291,8 +293,10 @@ def run_poincare(args) -> int:
         if args.plot is not None:
             from gearsym.plot.poincare import plot_poincare
 
-            writers.append(lambda: [plot_poincare(result, args.plot, coordinate=coordinate, title=model.title,
-                                                  subtitle=_params_text(system))])
+            # --title replaces both lines of the model's title (the model and the values drawn at)
+            subtitle = _params_text(system) if args.title is None else ""
+            writers.append(lambda: [plot_poincare(result, args.plot, coordinate=coordinate, subtitle=subtitle,
+                                                  **o.figure(args, model.title))])
         written = write_each(writers)
     code = _finish(interrupted, written, f"{len(result.points)} section points", deferred, limits=limits)
     if interrupted is None and not result.complete:
@@ -366,6 +370,7 @@ def add_timeseries(sub) -> None:
     v.option(p, "--spectrum-out", rule=o.TABLE.rule, default=None,
              help="table of the amplitude spectrum (frequency and every state): X.csv, or X.mat with --format mat")
     o.add(p, o.PLOT)
+    o.add_figure(p)
     v.cross(p, o.format_agrees, needs=("out", "spectrum_out", "format"))
     p.set_defaults(run=run_timeseries)
 
@@ -406,8 +411,8 @@ def run_timeseries(args) -> int:
             from gearsym.plot.timeseries import plot_timeseries
 
             title = f"{model.title}: {_params_text(system)}" if _params_text(system) else model.title
-            writers.append(lambda: [plot_timeseries(series, args.plot, coordinate=coordinate, title=title,
-                                                    window=args.window, max_frequency=args.max_frequency)])
+            writers.append(lambda: [plot_timeseries(series, args.plot, coordinate=coordinate, window=args.window,
+                                                    max_frequency=args.max_frequency, **o.figure(args, title))])
         written = write_each(writers)
     return _finish(None, written, "", deferred)
 

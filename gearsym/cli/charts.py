@@ -117,6 +117,7 @@ def add_chart(sub) -> None:
     v.option(p, "--resolution", rule=v.whole(8, MAX_RESOLUTION), default="160",
              help="raster cells along each axis that split the box into regions (default 160)")
     o.add(p, o.TABLE, o.FORMAT, o.PLOT, o.TIME_LIMIT)
+    o.add_figure(p)
     v.cross(p, o.format_agrees, needs=("out", "format"))
     v.cross(p, lambda a: [f"--x and --y vary the same parameter '{a.x[0]}'"] if a.x[0] == a.y[0] else [],
             needs=("x", "y"))
@@ -170,7 +171,7 @@ def run_chart(args) -> int:
         if args.plot is not None and (chart.loci or chart.regions):
             from gearsym.plot.chart import plot_chart
 
-            writers.append(lambda: [plot_chart(chart, args.plot, title=model.title)])
+            writers.append(lambda: [plot_chart(chart, args.plot, **o.figure(args, model.title))])
         written = write_each(writers)
         _summarise_chart(chart)   # after the files: a reader that closes standard output early loses nothing
     return _finish(interrupted, written, f"{len(chart.loci)} loci", deferred,
@@ -199,6 +200,7 @@ def add_basins(sub) -> None:
     v.option(p, "--match-tol", rule=v.positive, default="1e-5",
              help="two periodic attractors are one when their cycles agree within this, relative (default 1e-5)")
     o.add(p, o.TABLE, o.FORMAT, o.PLOT, o.MAX_POINTS, o.TIME_LIMIT)
+    o.add_figure(p)
     v.cross(p, o.format_agrees, needs=("out", "format"))
     v.cross(p, _basins_cross, needs=("grid",))
     v.cross(p, lambda a: [] if a.match_tol < 1 else [f"--match-tol must be below 1, not {a.match_tol:g}"],
@@ -254,7 +256,7 @@ def run_basins(args) -> int:
 
             params = ", ".join(f"{k} = {system.params[k]:g}" for k in ("omega",) if k in system.params)
             title = f"{model.title}: {params}" if params else model.title
-            writers.append(lambda: [plot_basins(result, args.plot, title=title)])
+            writers.append(lambda: [plot_basins(result, args.plot, **o.figure(args, title))])
         written = write_each(writers)
         for a in result.attractors:   # after the files: a reader that closes standard output early loses nothing
             where = "" if a.shooting_state is None else " shooting state " + ", ".join(

@@ -235,6 +235,7 @@ def add_resonance(sub) -> None:
     p = sub.add_parser("resonance", help="resonance curve by continuation, with stability and subharmonic branches")
     o.add(p, o.MODEL, o.OPTION, o.PARAM, o.RANGE, o.SUBHARMONICS, o.SET, o.STEPS, o.ARCLENGTH_STEP, o.GRAZING,
           o.MESH_QUANTITIES, o.TABLE, o.FORMAT, o.PLOT, o.MAX_POINTS, o.TIME_LIMIT, o.QUIET)
+    o.add_figure(p)
     v.cross(p, o.format_agrees, needs=("out", "format"))
     v.cross(p, lambda a: v.steps_per_orbit(a.steps, max(o.resolved(a, "subharmonics"), default=1),
                                            "the largest --subharmonics"), needs=("steps", "subharmonics"))
@@ -288,7 +289,7 @@ def run_resonance(args) -> int:
         written = []
         if points and (interrupted is None or args.out or args.plot):
             written = save_curve(branches, out=args.out, plot=args.plot, state_names=system.state_names,
-                                 param=args.param, title=model.title, meta=meta)
+                                 param=args.param, meta=meta, **o.figure(args, model.title))
     if interrupted is not None:
         where = f"saved to {', '.join(str(p) for p in written)}" if written else (
             "nothing saved (no --out or --plot)" if points else "nothing to save")
@@ -333,6 +334,7 @@ def add_demo(sub) -> None:
     p = sub.add_parser("demo", help="derive, generate, simulate and plot a built-in model into ./gearsym-out/")
     v.option(p, "--model", rule=v.model, default="neither_shaft", help="model to run (default neither_shaft)")
     o.add(p, o.DEMO_OUT)
+    o.add_figure(p, plot=False)
     v.plan(p, lambda a: _demo_outputs(Path(a.out), a.model) if a.model in _builtin_names() else [],
            needs=("model", "out"))
     p.set_defaults(run=run_demo)
@@ -402,7 +404,7 @@ def _demo(args, out: Path, model) -> int:
             "kind": "resonance curve", "range": [0.5, 2.0], "params": system.params,
             "complete": interrupted is None and not problems, "problems": problems}
         saved = save_curve(branches, out=csv_path, plot=png_path, state_names=system.state_names, param="omega",
-                           title=model.title, meta=meta) if count_points(branches) else []
+                           meta=meta, **o.figure(args, model.title)) if count_points(branches) else []
     if interrupted is not None:
         where = f"saved to {', '.join(str(p) for p in saved)}" if saved else "nothing to save"
         say(f"gearsym: interrupted after {count_points(branches)} points; {where}", err=True)

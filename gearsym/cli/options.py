@@ -31,6 +31,7 @@ from gearsym.budget import BUDGET_ENV, DEFAULT_BUDGET, MAX_BUDGET
 from gearsym.cli import validate as v
 from gearsym.engine.executor import MAX_WORKERS, address_problems
 from gearsym.io import paths
+from gearsym.plot.style import STYLES
 
 MAX_PERIODS = 10**8
 """Forcing periods of a transient, a settling run or tangent dynamics."""
@@ -228,6 +229,52 @@ def scheduler(raw: Any) -> str:
     return str(raw)
 
 
+def figure_size(raw: Any) -> tuple[float, float]:
+    """``W H``: a figure's width and height in inches, two finite numbers within the bounds of
+    :func:`gearsym.plot.style.length_problem` (the rule of the plot functions' ``size``)."""
+    from gearsym.plot.style import length_problem
+
+    if isinstance(raw, tuple):
+        return raw
+    problems, values = [], []
+    for which, item in zip(("width", "height"), raw):
+        try:
+            values.append(v.number(item))
+        except v.Invalid as err:
+            problems.append(f"{which} {err.problems[0]}")
+            continue
+        problems += [p for p in [length_problem(which, values[-1])] if p]
+    if problems:
+        raise v.Invalid(*problems)
+    return values[0], values[1]
+
+
+def figure_title(raw: Any) -> str:
+    """A figure's title: one line of printable text (:func:`gearsym.plot.style.title_problem`); ``''`` for none."""
+    from gearsym.plot.style import title_problem
+
+    problem = title_problem(raw)
+    if problem:
+        raise v.Invalid(problem)
+    return raw
+
+
+def add_figure(parser: argparse.ArgumentParser, *, plot: bool = True) -> None:
+    """Give ``parser`` the figure options :data:`FIGURE` (``--title``, ``--size``, ``--style``); with ``plot``
+    (the figure is the ``--plot`` file, not always written) each of them given without ``--plot`` is refused."""
+    add(parser, *FIGURE)
+    if plot:
+        v.cross(parser, lambda a: [f"{opt.flags[0]} has no effect without --plot" for opt in FIGURE
+                                   if getattr(a, opt.flags[0][2:]) is not None and a.plot is None],
+                needs=("plot",))
+
+
+def figure(args: argparse.Namespace, title: str) -> dict[str, Any]:
+    """The figure options of the command's plot function: ``--title`` (else ``title``, the command's own), ``--size``
+    and ``--style`` (else paper)."""
+    return {"title": title if args.title is None else args.title, "size": args.size, "style": args.style or "paper"}
+
+
 # --- the model and its values ----------------------------------------------------------------------
 
 MODEL = Option(("model",), "a built-in model name or a model file path", v.model, metavar="MODEL_OR_FILE")
@@ -300,6 +347,15 @@ FORMAT = Option(("--format",), "the format of the --out table: csv (default; wit
 PLOT = Option(("--plot",), "figure file (.png, .svg or .pdf)", v.output_file(paths.PLOT), metavar="FIGURE")
 UNITS = Option(("--units",), "units of the results: the model's own (default), or physical (Hz, s, um, N, from the "
                "derived scales at the model file's physical values)", default="model", choices=("model", "physical"))
+FIGURE_TITLE = Option(("--title",), "the figure's title (default: the model's title, with the values drawn at where "
+                      "the figure shows them); '' for none", figure_title, metavar="TEXT")
+FIGURE_SIZE = Option(("--size",), "the figure's width and height in inches, each a number in [1, 20] (default: the "
+                     "figure type's own)", figure_size, nargs=2, metavar=("W", "H"))
+FIGURE_STYLE = Option(("--style",), "paper (default: for print, type sized for a journal page) or screen (larger "
+                      "type and lines, the figure a quarter larger, 100 dots per inch)", choices=tuple(STYLES))
+FIGURE = (FIGURE_TITLE, FIGURE_SIZE, FIGURE_STYLE)
+"""The figure options of every command that draws a figure (:func:`add_figure`); the plot functions take the same
+keyword-only ``title``, ``size`` and ``style`` (:mod:`gearsym.plot.style`)."""
 JSON = Option(("--json",), "print the result as JSON (non-finite numbers as null)", action="store_true")
 CHECK = Option(("--check",), "write nothing: compare with a fresh rendering and exit 1, naming each stale file, if "
                "anything differs", action="store_true")
@@ -356,4 +412,4 @@ HOMONYMS: dict[str, str] = {
 }
 """The flags that are several options, one per meaning, and what each means."""
 
-__all__ = ["ANALYSIS_DEFAULTS", "HOMONYMS", "Option", "add", "given", "resolved"]
+__all__ = ["ANALYSIS_DEFAULTS", "FIGURE", "HOMONYMS", "Option", "add", "add_figure", "figure", "given", "resolved"]

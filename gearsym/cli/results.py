@@ -58,8 +58,11 @@ def model_meta(model, argv: Sequence[str], options: dict | None) -> dict[str, An
 
 
 def save_curve(branches, *, out: Path | None, plot: Path | None, state_names: Sequence[str], param: str,
-               title: str, meta: dict[str, Any]) -> list[Path]:
-    """Write the branch table (with its sidecar) and the figure, those asked for; return the paths written."""
+               title: str, meta: dict[str, Any], size: tuple[float, float] | None = None,
+               style: str = "paper") -> list[Path]:
+    """Write the branch table (with its sidecar) and the figure, those asked for; return the paths written.
+
+    ``title``, ``size``, ``style``: the figure's options (:func:`gearsym.cli.options.figure`)."""
     from gearsym.io.tables import write_branches
 
     from gearsym.io.atomic import write_each
@@ -67,7 +70,7 @@ def save_curve(branches, *, out: Path | None, plot: Path | None, state_names: Se
     def figure() -> list[Path]:
         from gearsym.plot.resonance import plot_resonance
 
-        return [plot_resonance(branches, plot, param=param, title=title)]
+        return [plot_resonance(branches, plot, param=param, title=title, size=size, style=style)]
 
     def mat() -> tuple[Path]:   # --format mat: the same columns, rows and metadata in a MATLAB file
         from gearsym.io.export import write_mat

@@ -100,6 +100,7 @@ def add_map(sub) -> None:
                         "lambda1: the largest Lyapunov exponent (default period)")
     o.add(p, o.SET, o.STEPS, o.TRANSIENT_PERIODS, o.RECORD, o.MAX_PERIOD, o.WORKERS, o.SCHEDULER, o.TABLE, o.FORMAT,
           o.PLOT, o.RESUME, o.OVERWRITE, o.MAX_POINTS, o.TIME_LIMIT, o.QUIET)
+    o.add_figure(p)
     v.cross(p, o.format_agrees, needs=("out", "format"))
     v.cross(p, lambda a: v.swept(a, {a.x[0]: "--x", a.y[0]: "--y"}), needs=("set", "x", "y"))
     v.plan(p, _partial_outputs, needs=("out",))
@@ -312,7 +313,7 @@ def _plot(points, x, y, args, model) -> Path:
         values[p.iy, p.ix] = p.value
         labels[p.iy][p.ix] = p.label
     return plot_plane(x.values(), y.values(), values, labels, args.plot, xparam=x.param, yparam=y.param,
-                      quantity=args.quantity, title=model.title)
+                      quantity=args.quantity, **o.figure(args, model.title))
 
 
 def _summary(points, quantity: str, x, y) -> None:

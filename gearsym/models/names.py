@@ -41,17 +41,19 @@ def shown(value: object, limit: int = 60) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-def title_problem(text: object) -> str | None:
+def title_problem(text: object, *, limit: int = TITLE_MAX) -> str | None:
     """Why ``text`` cannot be a model title, or ``None`` if it can.
 
     A title is shown on terminals and in generated READMEs (never in generated
     code), so it must be one line of printable characters: no control
-    characters (which could rewrite a terminal), at most :data:`TITLE_MAX`.
+    characters (which could rewrite a terminal), at most ``limit``
+    (:data:`TITLE_MAX` for a model; a figure's title may hold more,
+    :data:`gearsym.plot.style.TITLE_MAX`).
     """
     if not isinstance(text, str):
         return f"must be a string, not {shown(text)}"
-    if len(text) > TITLE_MAX:
-        return f"is {len(text)} characters long; at most {TITLE_MAX} are allowed"
+    if len(text) > limit:
+        return f"is {len(text)} characters long; at most {limit} are allowed"
     bad = sorted({f"U+{ord(c):04X}" for c in text if not c.isprintable()})
     if bad:
         return f"must be one line of printable characters (found {', '.join(bad[:5])})"

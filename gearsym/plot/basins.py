@@ -12,27 +12,30 @@ import numpy as np  # noqa: E402
 from matplotlib.colors import BoundaryNorm, ListedColormap  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
-from gearsym.plot.figures import paper_style, save, text  # noqa: E402
-from gearsym.plot.style import symbol  # noqa: E402
+from gearsym.plot.figures import save, text  # noqa: E402
+from gearsym.plot.style import styled, symbol  # noqa: E402
 
 FIXED = {"chaotic": (0.25, 0.25, 0.25, 1.0), "divergent": (0.85, 0.85, 0.85, 1.0)}
 MARKERS = "ov^sDP*X"
 
 
-def plot_basins(basin_map, path: str | Path, *, title: str = "") -> Path:
+def plot_basins(basin_map, path: str | Path, *, title: str = "", size: tuple[float, float] | None = None,
+                style: str = "paper") -> Path:
     """Draw ``basin_map`` (a :class:`~gearsym.analysis.basins.BasinMap`) and save it to ``path``.
 
     Each attractor has a colour; the stroboscopic points of each periodic
     attractor's shot orbit are marked, the shooting state itself filled.
+    ``title``, ``size`` (inches) and ``style`` (``"paper"``, ``"screen"``): the figure options of
+    :mod:`gearsym.plot.style`.
     """
-    xs, ys = basin_map.xs, basin_map.ys
-    i, j = (basin_map.state_names.index(n) for n in basin_map.names)
-    palette = plt.get_cmap("Pastel1")
-    colours = [(1.0, 1.0, 1.0, 1.0)] + [FIXED.get(a.label) or palette(k % 9)
-                                        for k, a in enumerate(basin_map.attractors)]
-    codes = basin_map.index + 1   # -1 (not computed) -> 0, white
-    with paper_style():
-        fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    with styled(title=title, size=size, style=style) as look:
+        xs, ys = basin_map.xs, basin_map.ys
+        i, j = (basin_map.state_names.index(n) for n in basin_map.names)
+        palette = plt.get_cmap("Pastel1")
+        colours = [(1.0, 1.0, 1.0, 1.0)] + [FIXED.get(a.label) or palette(k % 9)
+                                            for k, a in enumerate(basin_map.attractors)]
+        codes = basin_map.index + 1   # -1 (not computed) -> 0, white
+        fig, ax = plt.subplots(figsize=look.figsize((6.4, 4.6)))
         ax.imshow(codes, origin="lower", aspect="auto", extent=_extent(xs, ys), interpolation="nearest",
                   cmap=ListedColormap(colours), norm=BoundaryNorm(np.arange(len(colours) + 1) - 0.5, len(colours)))
         handles = []
@@ -58,7 +61,7 @@ def plot_basins(basin_map, path: str | Path, *, title: str = "") -> Path:
         if title:
             ax.set_title(text(title))
         fig.tight_layout()
-        return save(fig, path)
+        return save(fig, path, look)
 
 
 def _extent(xs, ys) -> tuple[float, float, float, float]:

@@ -12,8 +12,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gearsym.plot.figures import paper_style, plt, save, text
-from gearsym.plot.style import symbol
+from gearsym.plot.figures import plt, save, text
+from gearsym.plot.style import styled, symbol
 
 if TYPE_CHECKING:  # pragma: no cover
     from gearsym.analysis.sweep import SweepTable
@@ -23,17 +23,21 @@ NAMES = {"up": "sweep up", "down": "sweep down", "fixed": "fixed start"}
 
 
 def plot_bifurcation(table: SweepTable, path: str | Path, *, coordinate: int = 0, title: str = "",
-                     lyapunov_panel: bool = True, ylim: tuple[float, float] | None = None) -> Path:
+                     lyapunov_panel: bool = True, ylim: tuple[float, float] | None = None,
+                     size: tuple[float, float] | None = None, style: str = "paper") -> Path:
     """Draw ``table`` (state ``coordinate`` of the samples against the parameter) and save it to ``path``.
 
     ``ylim``: the vertical range of the diagram; samples outside it are not drawn, and the axis label says so.
+    ``title``, ``size`` (inches) and ``style`` (``"paper"``, ``"screen"``): the figure options of
+    :mod:`gearsym.plot.style`.
     """
-    sweeps = [s for s in ("up", "down", "fixed") if table.sweep(s)]
-    with paper_style():
+    with styled(title=title, size=size, style=style) as look:
+        sweeps = [s for s in ("up", "down", "fixed") if table.sweep(s)]
         if lyapunov_panel:
-            fig, (ax, bx) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True, gridspec_kw={"height_ratios": [3, 1]})
+            fig, (ax, bx) = plt.subplots(2, 1, figsize=look.figsize((7, 5.2)), sharex=True,
+                                         gridspec_kw={"height_ratios": [3, 1]})
         else:
-            fig, ax = plt.subplots(figsize=(7, 4))
+            fig, ax = plt.subplots(figsize=look.figsize((7, 4)))
             bx = None
         for name in sweeps:
             pts = table.sweep(name)
@@ -68,4 +72,4 @@ def plot_bifurcation(table: SweepTable, path: str | Path, *, coordinate: int = 0
             ax.set_title(text(title))
         fig.tight_layout()
         fig.subplots_adjust(left=max(fig.subplotpars.left, 0.11))
-        return save(fig, path)
+        return save(fig, path, look)

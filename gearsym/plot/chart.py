@@ -1,4 +1,5 @@
-"""Stability charts in the papers' style: loci as lines, codimension-2 points named, regions labelled."""
+"""Stability charts in the papers' style: loci as lines, codimension-2 points named, regions labelled (each label
+inside its region, where it fits: :mod:`gearsym.plot.placement`)."""
 
 from __future__ import annotations
 
@@ -9,8 +10,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from gearsym.plot.figures import paper_style, save, text  # noqa: E402
-from gearsym.plot.style import symbol  # noqa: E402
+from gearsym.plot.figures import save, text  # noqa: E402
+from gearsym.plot.placement import place_region_labels  # noqa: E402
+from gearsym.plot.style import styled, symbol  # noqa: E402
 
 STYLES = {"fold": dict(color="black", linestyle="-", linewidth=1.2),
           "period-doubling": dict(color="black", linestyle="--", linewidth=1.2),
@@ -20,12 +22,17 @@ MARKERS = {"cusp": "^", "fold-flip": "s", "1:2 resonance": "D", "1:1 resonance":
 WIDTH = {1: 1.2, 2: 0.9, 4: 0.7}
 
 
-def plot_chart(chart, path: str | Path, *, title: str = "") -> Path:
-    """Draw ``chart`` (a :class:`~gearsym.analysis.chart.Chart`) and save it to ``path`` (.png, .svg, .pdf)."""
-    xname, x0, x1 = chart.x
-    yname, y0, y1 = chart.y
-    with paper_style():
-        fig, ax = plt.subplots(figsize=(6.4, 4.6))
+def plot_chart(chart, path: str | Path, *, title: str = "", size: tuple[float, float] | None = None,
+               style: str = "paper") -> Path:
+    """Draw ``chart`` (a :class:`~gearsym.analysis.chart.Chart`) and save it to ``path`` (.png, .svg, .pdf).
+
+    ``title``, ``size`` (inches) and ``style`` (``"paper"``, ``"screen"``): the figure options of
+    :mod:`gearsym.plot.style`.
+    """
+    with styled(title=title, size=size, style=style) as look:
+        xname, x0, x1 = chart.x
+        yname, y0, y1 = chart.y
+        fig, ax = plt.subplots(figsize=look.figsize((6.4, 4.6)))
         shown: set = set()
         for L in chart.loci:
             xy = L.xy
@@ -43,9 +50,10 @@ def plot_chart(chart, path: str | Path, *, title: str = "") -> Path:
                         label=None if p.label in shown else name, markerfacecolor="white")
                 shown.add(p.label)
                 ax.annotate(name, (p.x, p.y), textcoords="offset points", xytext=(4, 4), fontsize=7)
-        for r in chart.regions:
-            ax.text(r.x, r.y, r.label, fontsize=8, ha="center", va="center", style="italic",
-                    bbox=dict(boxstyle="round,pad=0.2", facecolor="white", edgecolor="0.7", linewidth=0.5))
+        labels = [(r.id, ax.text(r.x, r.y, r.label, fontsize=8, ha="center", va="center", style="italic",
+                                 bbox=dict(boxstyle="round,pad=0.2", facecolor="white", edgecolor="0.7",
+                                           linewidth=0.5)))
+                  for r in chart.regions]
         ax.set_xlim(min(x0, x1), max(x0, x1))
         ax.set_ylim(min(y0, y1), max(y0, y1))
         ax.set_xlabel(symbol(xname))
@@ -57,7 +65,8 @@ def plot_chart(chart, path: str | Path, *, title: str = "") -> Path:
         if title:
             ax.set_title(text(title))
         fig.tight_layout()
-        return save(fig, path)
+        place_region_labels(ax, labels, chart.region_map, (tuple(sorted((x0, x1))), tuple(sorted((y0, y1)))))
+        return save(fig, path, look)
 
 
 __all__ = ["plot_chart"]

@@ -1,11 +1,9 @@
-"""What every figure shares: the papers' plain style, and atomic saving as PNG, SVG or PDF."""
+"""What every figure shares: atomic saving as PNG, SVG or PDF (the style is gearsym/plot/style.py's)."""
 
 from __future__ import annotations
 
 import io
-from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator
 
 import matplotlib
 
@@ -17,8 +15,6 @@ from gearsym.io.atomic import write_bytes  # noqa: E402
 
 FORMATS = ("png", "svg", "pdf")
 
-from gearsym.plot.style import STYLE as PAPER_STYLE, styled  # noqa: E402  (the one style: gearsym/plot/style.py)
-
 
 def figure_format(path: str | Path) -> str:
     """The format of ``path`` by its suffix; :class:`OutputError` for anything but .png, .svg, .pdf."""
@@ -28,32 +24,36 @@ def figure_format(path: str | Path) -> str:
     return fmt
 
 
-@contextmanager
-def paper_style() -> Iterator[None]:
-    """The one figure style (:func:`gearsym.plot.style.styled`)."""
-    with styled():
-        yield
-
-
 def text(value: str) -> str:
     """A model title or name as plain text in a figure (never mathtext)."""
     return str(value).replace("$", r"\$")
 
 
-def save(fig, path: str | Path) -> Path:
+def save(fig, path: str | Path, look=None) -> Path:
     """Render ``fig`` in memory and write it to ``path`` atomically; the figure is closed.
 
     The canvas is the tight bounding box of everything drawn (``bbox_inches="tight"``), so no title, label or
-    legend outside the axes is clipped.
+    legend outside the axes is clipped. With a size given (``look``, a :class:`gearsym.plot.style.Look` with a
+    ``size``) the canvas is the figure itself, that size exactly, unless something drawn reaches beyond it: then
+    it grows to hold it rather than clip it.
     """
     path = Path(path)
     fmt = figure_format(path)
     buffer = io.BytesIO()
+    bbox = "tight" if look is None or look.size is None or not _fits(fig) else None
     try:
-        fig.savefig(buffer, format=fmt, bbox_inches="tight", pad_inches=0.05)
+        fig.savefig(buffer, format=fmt, bbox_inches=bbox, pad_inches=0.05)
     finally:
         plt.close(fig)
     return write_bytes(path, buffer.getvalue())
+
+
+def _fits(fig) -> bool:
+    """Everything drawn on ``fig`` lies within its canvas."""
+    fig.canvas.draw()
+    drawn = fig.get_tightbbox(fig.canvas.get_renderer())
+    width, height = fig.get_size_inches()
+    return drawn.x0 >= -1e-6 and drawn.y0 >= -1e-6 and drawn.x1 <= width + 1e-6 and drawn.y1 <= height + 1e-6
 
 
 def phase_axes(state_names, coordinate: int) -> tuple[int, int]:

@@ -29,25 +29,28 @@ def _label_order(labels: set[str]) -> list[str]:
 
 
 def plot_plane(xs: Sequence[float], ys: Sequence[float], values: np.ndarray, labels: Sequence[Sequence[str]],
-               path: str | Path, *, xparam: str, yparam: str, quantity: str, title: str = "") -> Path:
+               path: str | Path, *, xparam: str, yparam: str, quantity: str, title: str = "",
+               size: tuple[float, float] | None = None, style: str = "paper") -> Path:
     """Draw the plane and save it to ``path`` (PNG, SVG or PDF by suffix), atomically.
 
     ``values`` has shape ``(len(ys), len(xs))`` (``nan`` where there is no
     value); ``labels[iy][ix]`` is the motion label (``""`` for a point not
-    computed).
+    computed). ``title``, ``size`` (inches) and ``style`` (``"paper"``, ``"screen"``): the figure options of
+    :mod:`gearsym.plot.style`.
     """
     path = Path(path)
     figure_format(path)   # before drawing: a bad suffix costs nothing
-    with styled():
-        return _draw(xs, ys, values, labels, path, xparam=xparam, yparam=yparam, quantity=quantity, title=title)
+    with styled(title=title, size=size, style=style) as look:
+        return _draw(xs, ys, values, labels, path, xparam=xparam, yparam=yparam, quantity=quantity, title=title,
+                     look=look)
 
 
-def _draw(xs, ys, values, labels, path, *, xparam, yparam, quantity, title) -> Path:
+def _draw(xs, ys, values, labels, path, *, xparam, yparam, quantity, title, look) -> Path:
     from matplotlib.colors import TwoSlopeNorm
 
     values = np.asarray(values, dtype=float)
     extent = _extent(xs, ys)
-    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.6))
+    fig, (left, right) = plt.subplots(1, 2, figsize=look.figsize((11, 4.6)))
     finite = values[np.isfinite(values)]
     norm = None
     if quantity == "lambda1":   # a diverging map centred on 0: chaos (positive) against periodic (negative)
@@ -73,7 +76,7 @@ def _draw(xs, ys, values, labels, path, *, xparam, yparam, quantity, title) -> P
     if title:
         fig.suptitle(title_lines(title))  # a model title is text, never mathtext
     fig.tight_layout()
-    return save(fig, path)
+    return save(fig, path, look)
 
 
 def _extent(xs: Sequence[float], ys: Sequence[float]) -> tuple[float, float, float, float]:

@@ -53,15 +53,19 @@ def free_axes(points, pair: tuple[int, int]) -> tuple[int, int]:
 
 
 def plot_poincare(result: PoincareResult, path: str | Path, *, coordinate: int = 0, title: str = "",
-                  subtitle: str = "") -> Path:
+                  subtitle: str = "", size: tuple[float, float] | None = None, style: str = "paper") -> Path:
     """Scatter the section points (state ``coordinate`` against the next state, or the states the section leaves
-    free: :func:`free_axes`) and save to ``path``."""
-    from gearsym.plot.figures import paper_style, phase_axes, plt, save, text   # matplotlib: only for a figure
-    from gearsym.plot.style import symbol
+    free: :func:`free_axes`) and save to ``path``.
 
-    i, j = free_axes(result.points, phase_axes(result.state_names, coordinate))
-    with paper_style():
-        fig, ax = plt.subplots(figsize=(5.5, 4.6))
+    ``title``, ``size`` (inches) and ``style`` (``"paper"``, ``"screen"``): the figure options of
+    :mod:`gearsym.plot.style`.
+    """
+    from gearsym.plot.figures import phase_axes, plt, save, text   # matplotlib: only for a figure
+    from gearsym.plot.style import styled, symbol
+
+    with styled(title=title, size=size, style=style) as look:
+        i, j = free_axes(result.points, phase_axes(result.state_names, coordinate))
+        fig, ax = plt.subplots(figsize=look.figsize((5.5, 4.6)))
         ax.plot(result.points[:, i], result.points[:, j], "o", ls="", ms=1.2, color="black", rasterized=True)
         ax.set_xlabel(symbol(result.state_names[i]))
         ax.set_ylabel(symbol(result.state_names[j]))
@@ -71,4 +75,4 @@ def plot_poincare(result: PoincareResult, path: str | Path, *, coordinate: int =
         lines += [exponent_text(result.lyapunov)] if result.lyapunov is not None else []
         ax.set_title("\n".join(lines))
         fig.tight_layout()
-        return save(fig, path)
+        return save(fig, path, look)

@@ -49,21 +49,22 @@ def stability_runs(points) -> list[tuple[str, list]]:
 
 
 def plot_resonance(branches: list[Branch], path: str | Path, *, param: str = "omega", title: str = "",
-                   ylabel: str = "amplitude A") -> Path:
+                   ylabel: str = "amplitude A", size: tuple[float, float] | None = None, style: str = "paper") -> Path:
     """Draw ``branches`` and save to ``path`` (PNG, SVG or PDF by suffix), atomically.
 
     The figure is rendered in memory and written with
     :func:`gearsym.io.atomic.write_bytes`, so a previous figure survives a
-    failed write.
+    failed write. ``title``, ``size`` (inches) and ``style`` (``"paper"``, ``"screen"``): the figure options of
+    :mod:`gearsym.plot.style`.
     """
     path = Path(path)
     figure_format(path)   # before drawing: a bad suffix costs nothing
-    with styled():
-        return _draw(branches, path, param=param, title=title, ylabel=ylabel)
+    with styled(title=title, size=size, style=style) as look:
+        return _draw(branches, path, param=param, title=title, ylabel=ylabel, look=look)
 
 
-def _draw(branches, path: Path, *, param: str, title: str, ylabel: str) -> Path:
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+def _draw(branches, path: Path, *, param: str, title: str, ylabel: str, look) -> Path:
+    fig, ax = plt.subplots(figsize=look.figsize((7, 4.5)))
     for br in branches:
         pts = br.points
         style = STYLES.get(br.multiple, "-")
@@ -91,4 +92,4 @@ def _draw(branches, path: Path, *, param: str, title: str, ylabel: str) -> Path:
         ax.set_title(title_lines(title))  # a model title is text, never mathtext
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    return save(fig, path)
+    return save(fig, path, look)

@@ -1,7 +1,16 @@
 """The one figure style of gearsym: fonts, sizes, line widths, colours, axis labels as symbols, titles.
 
-Every plot function draws inside :func:`styled` (one serif font family, the
-same sizes and line widths in every figure type), labels its axes with
+Every plot function takes the keyword-only figure options ``title``, ``size``
+(width and height in inches, :data:`MIN_SIZE` to :data:`MAX_SIZE`) and
+``style`` (``"paper"`` or ``"screen"``, :data:`STYLES`) and draws inside
+:func:`styled`, which checks the three at once (one
+:class:`~gearsym.errors.FigureOptionError` listing every problem, before anything
+is drawn or written) and yields the :class:`Look` that sizes the figure. The
+command line's ``--title``, ``--size`` and ``--style`` (declared once in
+:mod:`gearsym.cli.options`) check their values with the same functions.
+
+Within the block there is one serif font family and the same sizes and line
+widths in every figure type. Each plot function labels its axes with
 :func:`symbol` (``omega`` as ω, ``x_m_d`` as the rate of x_m), colours motion
 labels with :func:`motion_colour` (one distinct colour per label, the
 aperiodic motions included) and puts the model's title on top with
@@ -11,8 +20,11 @@ figure type against it.
 
 from __future__ import annotations
 
+import math
 import re
 from contextlib import contextmanager
+from dataclasses import dataclass
+from numbers import Real
 from typing import Iterator
 
 STYLE = {
@@ -24,6 +36,18 @@ STYLE = {
     "legend.frameon": False, "figure.dpi": 100,
 }
 """The papers' figures: one serif family (text and symbols), black on white, ticks inside, no grid clutter."""
+SCREEN = {**STYLE, "font.size": 11, "axes.titlesize": 11, "axes.labelsize": 11, "legend.fontsize": 10,
+          "figure.titlesize": 12, "xtick.labelsize": 10, "ytick.labelsize": 10, "axes.linewidth": 1.0,
+          "lines.linewidth": 1.4, "lines.markersize": 5, "savefig.dpi": 100}
+"""For a monitor: the same family, larger type and lines, one pixel per dot at 100 dots per inch."""
+STYLES = {"paper": STYLE, "screen": SCREEN}
+"""The styles by name (``style=`` of every plot function, ``--style`` of every command that draws)."""
+SCALE = {"paper": 1.0, "screen": 1.25}
+"""How much larger than its paper size a figure type is drawn in each style, unless a size is given."""
+MIN_SIZE, MAX_SIZE = 1.0, 20.0
+"""Bounds of a figure's width and height in inches (at 150 dots per inch at most 3000 pixels a side)."""
+TITLE_MAX = 400
+"""Characters of a figure's title at most (a model's title, at most 200, and the values it was drawn at)."""
 FAMILY = "DejaVu Serif"
 """The font every text of a figure is set in."""
 
@@ -41,13 +65,91 @@ PERIODIC = ("#4c72b0", "#dd8452", "#55a868", "#c44e52", "#8172b3", "#937860", "#
 """The colours of period-1, period-2, period-4 ... in turn."""
 
 
+@dataclass(frozen=True)
+class Look:
+    """The checked figure options of one figure: its style's name and its size in inches (``None``: the figure
+    type's own size, scaled for the style by :data:`SCALE`)."""
+
+    style: str = "paper"
+    size: tuple[float, float] | None = None
+
+    def figsize(self, default: tuple[float, float]) -> tuple[float, float]:
+        """The figure's ``(width, height)``: the size given, else ``default`` (the figure type's paper size)
+        scaled for the style.
+
+        Examples
+        --------
+        >>> Look("screen").figsize((6.4, 4.0)), Look("paper", (3.3, 2.5)).figsize((6.4, 4.0))
+        ((8.0, 5.0), (3.3, 2.5))
+        """
+        if self.size is not None:
+            return self.size
+        return default[0] * SCALE[self.style], default[1] * SCALE[self.style]
+
+
+def size_problems(size: object) -> list[str]:
+    """Why ``size`` cannot be a figure's ``(width, height)`` in inches (none: ``[]``; ``None`` is the figure
+    type's own size): two finite numbers, each in [:data:`MIN_SIZE`, :data:`MAX_SIZE`].
+
+    Examples
+    --------
+    >>> size_problems((3.3, 2.5)), size_problems((0, float("inf")))
+    ([], ['width must be a number of inches in [1, 20], not 0', 'height must be a finite number of inches, not inf'])
+    """
+    if size is None:
+        return []
+    if isinstance(size, (str, bytes)) or not hasattr(size, "__len__") or len(size) != 2:
+        return [f"size must be (width, height) in inches, not {str(size)[:60]!r}"]
+    return [p for p in (length_problem(which, value) for which, value in zip(("width", "height"), size)) if p]
+
+
+def length_problem(which: str, value: object) -> str | None:
+    """Why ``value`` cannot be a figure's ``which`` (width or height) in inches, or ``None``."""
+    if isinstance(value, bool) or not isinstance(value, Real):
+        return f"{which} must be a number of inches, not {str(value)[:60]!r}"
+    if not math.isfinite(value):
+        return f"{which} must be a finite number of inches, not {value}"
+    if not MIN_SIZE <= value <= MAX_SIZE:
+        return f"{which} must be a number of inches in [{MIN_SIZE:g}, {MAX_SIZE:g}], not {value:g}"
+    return None
+
+
+def title_problem(title: object) -> str | None:
+    """Why ``title`` cannot be a figure's title, or ``None`` if it can: one line of printable text, at most
+    :data:`TITLE_MAX` characters (the rule of a model's title, :func:`gearsym.models.names.title_problem`)."""
+    from gearsym.models.names import title_problem as rule
+
+    return rule(title, limit=TITLE_MAX)
+
+
+def style_problem(style: object) -> str | None:
+    """Why ``style`` is not the name of a style (:data:`STYLES`), or ``None``."""
+    if isinstance(style, str) and style in STYLES:
+        return None
+    return f"style must be {' or '.join(repr(k) for k in STYLES)}, not {str(style)[:60]!r}"
+
+
+def look(*, title: object = "", size: object = None, style: object = "paper") -> Look:
+    """The :class:`Look` of a figure, its options checked all at once: :class:`~gearsym.errors.FigureOptionError`
+    listing every problem."""
+    from gearsym.errors import FigureOptionError
+
+    problems = [f"title {p}" for p in [title_problem(title)] if p] + size_problems(size)
+    problems += [p for p in [style_problem(style)] if p]
+    if problems:
+        raise FigureOptionError(problems)
+    return Look(style, None if size is None else (float(size[0]), float(size[1])))
+
+
 @contextmanager
-def styled() -> Iterator[None]:
-    """Within the block, figures are drawn in :data:`STYLE`."""
+def styled(*, title: object = "", size: object = None, style: object = "paper") -> Iterator[Look]:
+    """Within the block, figures are drawn in the style ``style`` (:data:`STYLES`); yields the :class:`Look`
+    that sizes them. The options are checked first (:func:`look`), before anything is drawn."""
+    chosen = look(title=title, size=size, style=style)
     import matplotlib.pyplot as plt
 
-    with plt.rc_context(STYLE):
-        yield
+    with plt.rc_context(STYLES[chosen.style]):
+        yield chosen
 
 
 def _part(word: str) -> str:
@@ -88,4 +190,5 @@ def title_lines(title: str, *more: str) -> str:
     return "\n".join([str(title).replace("$", r"\$")] * bool(title) + [m for m in more if m])
 
 
-__all__ = ["FAMILY", "MOTION_COLOURS", "STYLE", "motion_colour", "styled", "symbol", "title_lines"]
+__all__ = ["FAMILY", "Look", "MAX_SIZE", "MIN_SIZE", "MOTION_COLOURS", "STYLE", "STYLES", "length_problem", "look",
+           "motion_colour", "size_problems", "style_problem", "styled", "symbol", "title_lines", "title_problem"]

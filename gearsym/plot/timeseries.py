@@ -7,26 +7,28 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gearsym.plot.figures import paper_style, phase_axes, plt, save, text
-from gearsym.plot.style import symbol
+from gearsym.plot.figures import phase_axes, plt, save, text
+from gearsym.plot.style import styled, symbol
 
 if TYPE_CHECKING:  # pragma: no cover
     from gearsym.analysis.spectra import TimeSeries
 
 
 def plot_timeseries(series: TimeSeries, path: str | Path, *, coordinate: int = 0, title: str = "",
-                    window: float = 20.0, max_frequency: float = 5.0) -> Path:
+                    window: float = 20.0, max_frequency: float = 5.0, size: tuple[float, float] | None = None,
+                    style: str = "paper") -> Path:
     """Draw the four panels and save to ``path``.
 
     ``window``: the time history shows the last ``window`` forcing periods
     (model time if autonomous); ``max_frequency``: the spectrum's upper limit
-    in its unit (the forcing frequency).
+    in its unit (the forcing frequency). ``title``, ``size`` (inches) and ``style`` (``"paper"``,
+    ``"screen"``): the figure options of :mod:`gearsym.plot.style`.
     """
-    i, j = phase_axes(series.state_names, coordinate)
-    unit = series.period or 1.0
-    name, rate = symbol(series.state_names[i]), symbol(series.state_names[j])
-    with paper_style():
-        fig, axes = plt.subplots(2, 2, figsize=(8, 6))
+    with styled(title=title, size=size, style=style) as look:
+        i, j = phase_axes(series.state_names, coordinate)
+        unit = series.period or 1.0
+        name, rate = symbol(series.state_names[i]), symbol(series.state_names[j])
+        fig, axes = plt.subplots(2, 2, figsize=look.figsize((8, 6)))
         (a, b), (c, d) = axes
         keep = series.t >= series.t[-1] - window * unit
         a.plot(series.t[keep], series.y[i, keep], color="black", lw=0.7)
@@ -52,4 +54,4 @@ def plot_timeseries(series: TimeSeries, path: str | Path, *, coordinate: int = 0
         if title:
             fig.suptitle(text(title))
         fig.tight_layout()
-        return save(fig, path)
+        return save(fig, path, look)

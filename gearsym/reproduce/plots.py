@@ -6,18 +6,19 @@ from pathlib import Path
 
 import numpy as np
 
-from gearsym.plot.figures import paper_style, plt, save, text
+from gearsym.plot.figures import plt, save, text
 from gearsym.plot.resonance import stability_runs
-from gearsym.plot.style import symbol
+from gearsym.plot.style import styled, symbol
 from gearsym.reproduce.framework import NONPERIODIC
 
 FAMILY_STYLES = ("-", ":", "-.", "--")
 
 
-def plot_family(curves, labels, path: str | Path, *, title: str = "") -> Path:
+def plot_family(curves, labels, path: str | Path, *, title: str = "", size: tuple[float, float] | None = None,
+                style: str = "paper") -> Path:
     """Resonance curves overlaid, one line style per curve (Aihara's Fig. 10): black stable, red unstable."""
-    with paper_style():
-        fig, ax = plt.subplots(figsize=(7, 4.5))
+    with styled(title=title, size=size, style=style) as look:
+        fig, ax = plt.subplots(figsize=look.figsize((7, 4.5)))
         handles = []
         for style, curve, label in zip(FAMILY_STYLES, curves, labels):
             for br in curve.branches:
@@ -32,7 +33,7 @@ def plot_family(curves, labels, path: str | Path, *, title: str = "") -> Path:
         if title:
             ax.set_title(text(title))
         fig.tight_layout()
-        return save(fig, path)
+        return save(fig, path, look)
 
 
 def runs(points, test) -> list[tuple[float, float]]:
@@ -57,13 +58,14 @@ def runs(points, test) -> list[tuple[float, float]]:
     return [(a, b) for a, b in out]
 
 
-def plot_intervals(sweeps, zetas, path: str | Path, *, paper=None, title: str = "") -> Path:
+def plot_intervals(sweeps, zetas, path: str | Path, *, paper=None, title: str = "",
+                   size: tuple[float, float] | None = None, style: str = "paper") -> Path:
     """Huang's Fig. 12: for each zeta, the frequency intervals without a period (ours), and the paper's if given.
 
     ``paper``: ``{zeta: [(lo, hi), ...]}`` of the paper's unstable or chaotic intervals (drawn grey, above ours).
     """
-    with paper_style():
-        fig, ax = plt.subplots(figsize=(7, 3.6))
+    with styled(title=title, size=size, style=style) as look:
+        fig, ax = plt.subplots(figsize=look.figsize((7, 3.6)))
         for zeta, sweep in zip(zetas, sweeps):
             up = sweep.sweep("up") or sweep.points
             for a, b in runs(up, lambda p: p.label in NONPERIODIC):
@@ -88,13 +90,15 @@ def plot_intervals(sweeps, zetas, path: str | Path, *, paper=None, title: str = 
         if title:
             ax.set_title(text(title))
         fig.tight_layout()
-        return save(fig, path)
+        return save(fig, path, look)
 
 
-def plot_spectra(spectra, path: str | Path, *, title: str = "") -> Path:
+def plot_spectra(spectra, path: str | Path, *, title: str = "", size: tuple[float, float] | None = None,
+                 style: str = "paper") -> Path:
     """Response amplitude (half peak-to-peak) against the parameter, and the amplitude spectrum as a map below."""
-    with paper_style():
-        fig, (ax, bx) = plt.subplots(2, 1, figsize=(7, 5.4), sharex=True, gridspec_kw={"height_ratios": [1, 1.4]})
+    with styled(title=title, size=size, style=style) as look:
+        fig, (ax, bx) = plt.subplots(2, 1, figsize=look.figsize((7, 5.4)), sharex=True,
+                                     gridspec_kw={"height_ratios": [1, 1.4]})
         param = spectra.job.get("param", "omega")
         ax.plot(spectra.values, spectra.amplitude, "-", color="black", lw=1)
         ax.set_ylabel("response amplitude\n(half peak-to-peak)")
@@ -112,4 +116,4 @@ def plot_spectra(spectra, path: str | Path, *, title: str = "") -> Path:
         if title:
             ax.set_title(text(title))
         fig.tight_layout()
-        return save(fig, path)
+        return save(fig, path, look)

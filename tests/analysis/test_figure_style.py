@@ -1,17 +1,25 @@
 """Every figure type in the one style (gearsym/plot/style.py): it renders, its axes are labelled, every text is in
-the one font family, the title names the model, and it draws as many points as the result holds."""
+the one font family, the title names the model, it draws as many points as the result holds, and no legend or text
+lies over more than COVER_BOUND of an axes' data (region labels of a chart lie in their regions)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.text import Text
 
 import gearsym
 from gearsym.plot.style import FAMILY, symbol
 from tests.scenarios import ODE
 
 TITLE = "Hardening Duffing oscillator"
+COVER_BOUND = 0.03
+"""The largest fraction of an axes' data points (line vertices, lines sampled every 2 pixels, image cells) that may
+lie under a legend or a text: docs/cli.md ("Figures") states it."""
 
 
 @pytest.fixture(scope="module")
@@ -43,6 +51,79 @@ def check_style(fig, *, title: str = TITLE) -> None:
     assert families == {FAMILY}, families
     titles = [fig._suptitle.get_text() if fig._suptitle else ""] + [ax.get_title() for ax in fig.axes]
     assert any(title in t for t in titles), titles
+    for name, fraction in covered(fig).items():
+        assert fraction <= COVER_BOUND, f"{fraction:.1%} of the data of {name!r} lies under a legend or a text"
+
+
+def renderer_of(fig):
+    """A renderer of ``fig`` as drawn now (a saved figure is closed: it gets a canvas of its own)."""
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    return canvas.get_renderer()
+
+
+def data_points(ax) -> np.ndarray:
+    """The display coordinates of what ``ax`` plots inside it: every vertex, the points along each drawn line every
+    2 pixels, the centre of each image cell."""
+    found = []
+    for line in ax.get_lines():
+        xy = line.get_transform().transform(np.asarray(line.get_xydata(), dtype=float))
+        xy = xy[np.all(np.isfinite(xy), axis=1)]
+        found.append(xy)
+        if line.get_linestyle() not in ("None", "", " ") and len(xy) > 1:
+            for a, b in zip(xy[:-1], xy[1:]):
+                n = int(np.hypot(*(b - a)) // 2)
+                if n:
+                    found.append(a + np.outer(np.arange(1, n + 1) / (n + 1), b - a))
+    for image in ax.get_images():
+        x0, x1, y0, y1 = image.get_extent()
+        ny, nx = image.get_array().shape[:2]
+        X, Y = np.meshgrid(x0 + (np.arange(nx) + 0.5) * (x1 - x0) / nx, y0 + (np.arange(ny) + 0.5) * (y1 - y0) / ny)
+        found.append(ax.transData.transform(np.column_stack([X.ravel(), Y.ravel()])))
+    P = np.vstack(found) if found else np.zeros((0, 2))
+    frame = ax.get_window_extent()
+    inside = ((P[:, 0] >= frame.x0 - 0.5) & (P[:, 0] <= frame.x1 + 0.5) & (P[:, 1] >= frame.y0 - 0.5)
+              & (P[:, 1] <= frame.y1 + 0.5))
+    return P[inside]
+
+
+def covered(fig) -> dict[str, float]:
+    """For each data axes (by its title or number), the fraction of its data points under a legend or a text."""
+    renderer = renderer_of(fig)
+    legends = list(fig.legends) + [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
+    boxes = [lg.get_window_extent(renderer) for lg in legends]
+    in_legends = {id(t) for lg in legends for t in lg.findobj(Text)}
+    for t in fig.findobj(Text):
+        if t.get_visible() and t.get_text().strip() and id(t) not in in_legends:
+            patch = t.get_bbox_patch()
+            boxes.append((patch if patch is not None else t).get_window_extent(renderer))
+    out = {}
+    for k, ax in enumerate(fig.axes):
+        P = data_points(ax)
+        if ax.get_label() == "<colorbar>" or not len(P):
+            continue
+        under = np.zeros(len(P), dtype=bool)
+        for b in boxes:
+            under |= (P[:, 0] >= b.x0) & (P[:, 0] <= b.x1) & (P[:, 1] >= b.y0) & (P[:, 1] <= b.y1)
+        out[ax.get_title() or f"axes {k}"] = float(under.mean())
+    return out
+
+
+def test_the_cover_check_sees_a_legend_over_the_data():
+    fig = Figure(figsize=(4, 3))
+    ax = fig.subplots()
+    X, Y = np.meshgrid(np.linspace(0, 1, 21), np.linspace(0, 1, 21))
+    ax.plot(X.ravel(), Y.ravel(), "o", ls="")
+    ax.plot([0, 1], [0.5, 0.5], "-", label="a line across the middle")
+    ax.legend(loc="center", fontsize=12)
+    ax.set_xlim(-0.05, 1.05)
+    ax.set_ylim(-0.05, 1.05)
+    box = ax.get_legend().get_window_extent(renderer_of(fig)).transformed(ax.transData.inverted())
+    grid = np.mean((X >= box.x0) & (X <= box.x1) & (Y >= box.y0) & (Y <= box.y1))   # counted in data units
+    fraction = covered(fig)["axes 0"]
+    assert grid > COVER_BOUND and fraction > COVER_BOUND   # the check fails such a figure
+    ax.get_legend().remove()
+    assert covered(fig)["axes 0"] == 0.0
 
 
 def points_drawn(ax) -> int:
@@ -152,7 +233,35 @@ def test_chart_figure(duffing, drawn, tmp_path):
     ax = fig.axes[0]
     loci = [line for line in ax.get_lines() if line.get_linestyle() != "None"]
     assert len(loci) == len(chart.loci) and [len(line.get_xdata()) for line in loci] == [len(L.points) for L in chart.loci]
-    assert len([t for t in ax.texts if t.get_text() in {r.label for r in chart.regions}]) == len(chart.regions)
+    labels = [t for t in ax.texts if t.get_bbox_patch() is not None]   # the region labels (in region order)
+    assert [t.get_text() for t in labels] == [r.label for r in chart.regions] and len(labels) >= 2
+    assert sum(label_in_region(ax, t, chart, r.id) for t, r in zip(labels, chart.regions)) >= 1
+
+
+def label_in_region(ax, text, chart, region: int) -> bool:
+    """The label's anchor lies in its region; where a box of its size fits in the region (searched over every cell,
+    by brute force), every raster cell under the label is the region's. Returns whether it fits."""
+    grid = chart.region_map
+    ny, nx = grid.shape
+    (xlo, xhi), (ylo, yhi) = sorted(chart.x[1:]), sorted(chart.y[1:])
+    x, y = text.get_position()
+    assert grid[int((y - ylo) / (yhi - ylo) * ny), int((x - xlo) / (xhi - xlo) * nx)] == region
+    box = text.get_bbox_patch().get_window_extent(renderer_of(ax.figure)).transformed(ax.transData.inverted())
+    u0, u1 = (box.x0 - xlo) / (xhi - xlo) * nx, (box.x1 - xlo) / (xhi - xlo) * nx   # in cells
+    v0, v1 = (box.y0 - ylo) / (yhi - ylo) * ny, (box.y1 - ylo) / (yhi - ylo) * ny
+    hx, hy = (u1 - u0) / 2, (v1 - v0) / 2
+
+    def fits(iy, ix) -> bool:
+        a, b = math.floor(ix + 0.5 - hx), math.floor(ix + 0.5 + hx)
+        c, d = math.floor(iy + 0.5 - hy), math.floor(iy + 0.5 + hy)
+        return a >= 0 and c >= 0 and b < nx and d < ny and bool(np.all(grid[c:d + 1, a:b + 1] == region))
+
+    somewhere = any(fits(iy, ix) for iy in range(ny) for ix in range(nx) if grid[iy, ix] == region)
+    if somewhere:
+        under = grid[math.floor(v0):math.floor(v1) + 1, math.floor(u0):math.floor(u1) + 1]
+        assert under.shape == (math.floor(v1) - math.floor(v0) + 1, math.floor(u1) - math.floor(u0) + 1)   # inside
+        assert np.all(under == region), f"the label of region {region} reaches over its boundary"
+    return somewhere
 
 
 def test_the_reproduction_figures(duffing, drawn, tmp_path):

@@ -68,21 +68,34 @@ def test_each_long_command_writes_progress_lines_to_standard_error_only(name, ca
 
 
 def test_reproduce_writes_its_job_lines_to_standard_error(tmp_path, capsys, monkeypatch):
-    import gearsym.reproduce.run as run_module
+    """A real reproduction, small: the command runs a one-job paper (a short resonance curve of neither_shaft)
+    through run_paper, the executor, the job and the report, as it runs the seed papers' (whose cheapest figure
+    takes minutes: tests/reproduce runs their parts)."""
+    from dataclasses import replace
 
-    def fake_run_paper(paper, out, *, grid, figures, workers, progress):   # the jobs themselves: tests/reproduce
-        for k in range(3):
-            progress(f"  done job{k} ({k + 1}/3, 0 s)")
-        return {}
+    import gearsym.reproduce as reproduce
+    from gearsym.reproduce.framework import Figure, Job, Paper
 
-    monkeypatch.setattr(run_module, "run_paper", fake_run_paper)
-    argv = ["reproduce", "aihara2022", "--quick", "--figure", "3", "--out", str(tmp_path / "o")]
-    code, out, err = run(argv, capsys, monkeypatch, lines=True)
-    assert code == 0, err
-    assert [line for line in err.splitlines() if "done job" in line] == [f"  done job{k} ({k + 1}/3, 0 s)"
-                                                                          for k in range(3)]
-    code, out2, _ = run(argv, capsys, monkeypatch, lines=False)
-    assert code == 0 and out2 == out and "done job" not in out
+    curve = Job("toy_curve", "resonance", "neither_shaft",
+                settings=(("start", 1.6), ("stop", 2.0), ("subharmonics", ()), ("step", 0.1)))
+    toy = Paper(key="aihara2022", citation="A toy paper", summary="One curve.", statements=(), findings=(),
+                figures=(Figure("toy", 1, "A curve", "what the toy paper shows", "what we compute", (curve,),
+                                (curve,)),), conventions="defaults")
+    monkeypatch.setattr(reproduce, "PAPER_KEYS", ("aihara2022",))
+    monkeypatch.setattr(reproduce, "paper", lambda key: replace(toy, key=key))
+    outputs = []
+    for k, lines in enumerate((True, False)):
+        out = tmp_path / f"o{k}"
+        code, stdout, err = run(["reproduce", "aihara2022", "--quick", "--figure", "1", "--out", str(out)], capsys,
+                                monkeypatch, lines=lines)
+        assert code == 0, err
+        assert "aihara2022: 1 jobs on the quick grid, 0 cached, 1 to compute on 1 worker(s)" in err.splitlines()
+        assert [line for line in err.splitlines() if "done" in line] == [
+            next(line for line in err.splitlines() if re.fullmatch(r"  done toy_curve \(1/1, \d+ s\)", line))]
+        assert "done" not in stdout
+        assert len(list((out / "tables").glob("toy_curve-*.csv"))) == 1 and (out / "reproduction.md").is_file()
+        outputs.append(stdout)
+    assert outputs[0] == outputs[1]
 
 
 def test_demo_shows_its_continuation_progress(tmp_path, capsys, monkeypatch):

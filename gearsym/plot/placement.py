@@ -1,0 +1,80 @@
+"""Where a label goes: inside its region of a chart, as far from the region's boundary as its size allows.
+
+A region's centroid can lie outside it (a crescent between two loci), and
+even its deepest cell (the sample point of :func:`gearsym.analysis.chart.regions_of`)
+leaves a wide label across a nearby locus or off the axes. :func:`label_cell`
+places a label of a given size, in raster cells, where it fits: among the cells
+where the label's box, centred there, covers only cells of its region (beyond
+the axes counts as outside), the one farthest from the region's boundary, the
+distance measured in the label's own half-widths; where it fits nowhere, the
+cell whose box covers the most cells of the region (then the farthest from the
+boundary), so that it reaches over the boundary least. :func:`place_region_labels`
+measures each label of a drawn chart and moves it there.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def label_cell(region_map: np.ndarray, region: int, half: tuple[float, float]) -> tuple[int, int] | None:
+    """``(iy, ix)``: the cell of ``region`` in ``region_map`` where a label of half-widths ``half`` (cells along
+    x, cells along y) is centred, or ``None`` if the region has no cell.
+
+    Examples
+    --------
+    >>> m = np.full((9, 9), -1); m[:2, :] = 0; m[:, :2] = 0   # an L: its centroid, cell (2, 2), is outside it
+    >>> iy, ix = label_cell(m, 0, (2.5, 0.5))                # a label five cells wide and one high
+    >>> m[iy, ix - 2:ix + 3].tolist()                         # lies on cells of the region only
+    [0, 0, 0, 0, 0]
+    >>> label_cell(m, 1, (1.0, 1.0)) is None
+    True
+    """
+    from scipy import ndimage
+
+    mask = np.asarray(region_map) == region
+    if not mask.any():
+        return None
+    rows, cols = np.nonzero(mask)
+    y0, x0 = rows.min(), cols.min()
+    box = np.pad(mask[y0:rows.max() + 1, x0:cols.max() + 1], 1)   # every cell outside the region is a boundary
+    hx, hy = max(float(half[0]), 0.5), max(float(half[1]), 0.5)
+    depth = ndimage.distance_transform_edt(box, sampling=(1.0 / hy, 1.0 / hx))
+    kx, ky = math.ceil(hx - 0.5), math.ceil(hy - 0.5)   # a box of half-width h about a cell's centre: k cells a side
+    window = (2 * ky + 1, 2 * kx + 1)
+    covered = np.rint(ndimage.uniform_filter(box.astype(float), size=window, mode="constant", cval=0.0)
+                      * window[0] * window[1])   # the box's cells in the region: all of them where it fits
+    score = covered + depth / (depth.max() + 1.0)   # the most cells in the region, then the deepest
+    score[~box] = -1.0
+    jy, jx = np.unravel_index(int(np.argmax(score)), score.shape)
+    return int(jy - 1 + y0), int(jx - 1 + x0)
+
+
+def place_region_labels(ax, labels, region_map: np.ndarray, box: tuple[tuple[float, float], tuple[float, float]]):
+    """Move each ``(region id, text)`` of ``labels`` to the point of its region where it fits
+    (:func:`label_cell`), measured in the axes as drawn now (call it after the layout is done).
+
+    ``box``: ``((xlo, xhi), (ylo, yhi))``, the parameter box that ``region_map`` (rows along y from ``ylo``,
+    columns along x from ``xlo``) rasterises.
+    """
+    if not labels or region_map.size == 0:
+        return
+    fig = ax.figure
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    frame = ax.get_window_extent(renderer)
+    ny, nx = region_map.shape
+    (xlo, xhi), (ylo, yhi) = box
+    cell_w, cell_h = frame.width / nx, frame.height / ny
+    for region, text in labels:
+        patch = text.get_bbox_patch()
+        extent = (patch if patch is not None else text).get_window_extent(renderer)
+        cell = label_cell(region_map, region, (extent.width / 2 / cell_w, extent.height / 2 / cell_h))
+        if cell is not None:
+            iy, ix = cell
+            text.set_position((xlo + (ix + 0.5) * (xhi - xlo) / nx, ylo + (iy + 0.5) * (yhi - ylo) / ny))
+
+
+__all__ = ["label_cell", "place_region_labels"]
