@@ -19,16 +19,19 @@ import math
 import numpy as np
 
 
-def label_cell(region_map: np.ndarray, region: int, half: tuple[float, float]) -> tuple[int, int] | None:
-    """``(iy, ix)``: the cell of ``region`` in ``region_map`` where a label of half-widths ``half`` (cells along
-    x, cells along y) is centred, or ``None`` if the region has no cell.
+def label_cell(region_map: np.ndarray, region: int, half: tuple[float, float]) -> tuple[int, int, bool] | None:
+    """``(iy, ix, fits)``: the cell of ``region`` in ``region_map`` where a label of half-widths ``half`` (cells
+    along x, cells along y) is centred, and whether its box lies on cells of the region only there; ``None`` if the
+    region has no cell.
 
     Examples
     --------
     >>> m = np.full((9, 9), -1); m[:2, :] = 0; m[:, :2] = 0   # an L: its centroid, cell (2, 2), is outside it
-    >>> iy, ix = label_cell(m, 0, (2.5, 0.5))                # a label five cells wide and one high
-    >>> m[iy, ix - 2:ix + 3].tolist()                         # lies on cells of the region only
-    [0, 0, 0, 0, 0]
+    >>> iy, ix, fits = label_cell(m, 0, (2.5, 0.5))          # a label five cells wide and one high
+    >>> fits, m[iy, ix - 2:ix + 3].tolist()                   # lies on cells of the region only
+    (True, [0, 0, 0, 0, 0])
+    >>> label_cell(m, 0, (2.5, 1.5))[2]                      # three high: it fits nowhere
+    False
     >>> label_cell(m, 1, (1.0, 1.0)) is None
     True
     """
@@ -49,12 +52,15 @@ def label_cell(region_map: np.ndarray, region: int, half: tuple[float, float]) -
     score = covered + depth / (depth.max() + 1.0)   # the most cells in the region, then the deepest
     score[~box] = -1.0
     jy, jx = np.unravel_index(int(np.argmax(score)), score.shape)
-    return int(jy - 1 + y0), int(jx - 1 + x0)
+    return int(jy - 1 + y0), int(jx - 1 + x0), bool(covered[jy, jx] == window[0] * window[1])
 
 
-def place_region_labels(ax, labels, region_map: np.ndarray, box: tuple[tuple[float, float], tuple[float, float]]):
+def place_region_labels(ax, labels, region_map: np.ndarray, box: tuple[tuple[float, float], tuple[float, float]],
+                        *, smallest: float = 6.0):
     """Move each ``(region id, text)`` of ``labels`` to the point of its region where it fits
-    (:func:`label_cell`), measured in the axes as drawn now (call it after the layout is done).
+    (:func:`label_cell`), measured in the axes as drawn now (call it after the layout is done). A label that
+    fits nowhere in its region at its size is set a point smaller at a time, down to ``smallest`` points, until
+    it fits; if it never does, it keeps its size where it reaches over the boundary least.
 
     ``box``: ``((xlo, xhi), (ylo, yhi))``, the parameter box that ``region_map`` (rows along y from ``ylo``,
     columns along x from ``xlo``) rasterises.
@@ -71,9 +77,21 @@ def place_region_labels(ax, labels, region_map: np.ndarray, box: tuple[tuple[flo
     for region, text in labels:
         patch = text.get_bbox_patch()
         extent = (patch if patch is not None else text).get_window_extent(renderer)
-        cell = label_cell(region_map, region, (extent.width / 2 / cell_w, extent.height / 2 / cell_h))
-        if cell is not None:
-            iy, ix = cell
+        size = text.get_fontsize()
+        sizes = [size] + [s for s in np.arange(math.ceil(size) - 1, smallest - 0.5, -1.0) if s < size]
+        found = None   # (cell, font size): the first size that fits, else the label's own size
+        for s in sizes:   # the box scales with the type (its padding is a fraction of the font size)
+            half = (extent.width * s / size / 2 / cell_w, extent.height * s / size / 2 / cell_h)
+            cell = label_cell(region_map, region, half)
+            if cell is None:
+                break
+            if found is None or cell[2]:
+                found = (cell, s)
+            if cell[2]:
+                break
+        if found is not None:
+            (iy, ix, _), s = found
+            text.set_fontsize(s)
             text.set_position((xlo + (ix + 0.5) * (xhi - xlo) / nx, ylo + (iy + 0.5) * (yhi - ylo) / ny))
 
 
