@@ -69,8 +69,8 @@ def test_each_long_command_writes_progress_lines_to_standard_error_only(name, ca
 
 def test_reproduce_writes_its_job_lines_to_standard_error(tmp_path, capsys, monkeypatch):
     """A real reproduction, small: the command runs a one-job paper (a short resonance curve of neither_shaft)
-    through run_paper, the executor, the job and the report, as it runs the seed papers' (whose cheapest figure
-    takes minutes: tests/reproduce runs their parts)."""
+    through run_paper, the executor, the job and the report, as it runs the seed papers' (whose smallest figure
+    takes far longer than a unit test may: tests/reproduce runs their parts)."""
     from dataclasses import replace
 
     import gearsym.reproduce as reproduce
