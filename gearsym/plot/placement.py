@@ -60,7 +60,7 @@ def place_region_labels(ax, labels, region_map: np.ndarray, box: tuple[tuple[flo
     """Move each ``(region id, text)`` of ``labels`` to the point of its region where it fits
     (:func:`label_cell`), measured in the axes as drawn now (call it after the layout is done). A label that
     fits nowhere in its region at its size is set a point smaller at a time, down to ``smallest`` points, until
-    it fits; if it never does, it keeps its size where it reaches over the boundary least.
+    it fits; if it never does, it is set at ``smallest`` where it reaches over the boundary least.
 
     ``box``: ``((xlo, xhi), (ylo, yhi))``, the parameter box that ``region_map`` (rows along y from ``ylo``,
     columns along x from ``xlo``) rasterises.
@@ -79,14 +79,13 @@ def place_region_labels(ax, labels, region_map: np.ndarray, box: tuple[tuple[flo
         extent = (patch if patch is not None else text).get_window_extent(renderer)
         size = text.get_fontsize()
         sizes = [size] + [s for s in np.arange(math.ceil(size) - 1, smallest - 0.5, -1.0) if s < size]
-        found = None   # (cell, font size): the first size that fits, else the label's own size
+        found = None   # (cell, font size): the first size that fits, else the smallest
         for s in sizes:   # the box scales with the type (its padding is a fraction of the font size)
             half = (extent.width * s / size / 2 / cell_w, extent.height * s / size / 2 / cell_h)
             cell = label_cell(region_map, region, half)
             if cell is None:
                 break
-            if found is None or cell[2]:
-                found = (cell, s)
+            found = (cell, s)
             if cell[2]:
                 break
         if found is not None:
