@@ -111,6 +111,7 @@ def add_bifurcation(sub) -> None:
     p.add_argument("--fixed-start", action="store_true",
                    help="every point from the same start state (--y0 or rest), run in parallel with --workers")
     o.add(p, o.WORKERS, o.TABLE, o.FORMAT, o.PLOT, o.UNITS, o.RESUME, o.OVERWRITE, o.MAX_POINTS, o.TIME_LIMIT)
+    o.add_figure(p)
     v.cross(p, o.format_agrees, needs=("out", "format"))
     v.plan(p, lambda a: partial_outputs(a) if a.fixed_start else [], needs=("out",))
     v.cross(p, _resume_cross, needs=("out",))
@@ -216,9 +217,9 @@ def _save_sweep(table, args, meta, coordinate, title, *, scales=None, partial=No
 
         shown = replace(table, points=tuple(replace(p, value=frequency_hz(p.value, scales)) for p in table.points)) \
             if physical else table
-        return [plot_bifurcation(shown, args.plot, coordinate=coordinate, title=title,
+        return [plot_bifurcation(shown, args.plot, coordinate=coordinate,
                                  ylim=None if args.ylim is None else tuple(sorted(args.ylim)),
-                                 xlabel=axis_label("f", "Hz") if physical else None)]
+                                 xlabel=axis_label("f", "Hz") if physical else None, **o.figure(args, title))]
 
     columns, rows, extra = in_units(table.columns(), table.iter_rows(), scales, params={table.param: table.param},
                                     forces=[f"{MESH_COLUMNS[0]}_{m}" for m in table.meshes],
@@ -289,6 +290,7 @@ def add_poincare(sub) -> None:
              help="give up after this many periods (model time) without enough crossings (default 100000)")
     p.add_argument("--no-lyapunov", action="store_true", help="skip the largest exponent")
     o.add(p, o.JSON, o.TABLE, o.FORMAT, o.PLOT, o.TIME_LIMIT)
+    o.add_figure(p)
     v.cross(p, o.format_agrees, needs=("out", "format"))
     p.set_defaults(run=run_poincare)
 
@@ -343,8 +345,10 @@ def run_poincare(args) -> int:
         if args.plot is not None:
             from gearsym.plot.poincare import plot_poincare
 
-            writers.append(lambda: [plot_poincare(result, args.plot, coordinate=coordinate, title=model.title,
-                                                  subtitle=_params_text(system))])
+            # --title replaces both lines of the model's title (the model and the values drawn at)
+            subtitle = _params_text(system) if args.title is None else ""
+            writers.append(lambda: [plot_poincare(result, args.plot, coordinate=coordinate, subtitle=subtitle,
+                                                  **o.figure(args, model.title))])
         written = write_each(writers)
     code = _finish(interrupted, written, f"{len(result.points)} section points", deferred, limits=limits)
     if interrupted is None and not result.complete:
@@ -419,6 +423,7 @@ def add_timeseries(sub) -> None:
              help="table of the amplitude spectrum (frequency, every state and, for a gear train, every mesh "
                   "force): X.csv, or X.mat with --format mat")
     o.add(p, o.PLOT, o.UNITS)
+    o.add_figure(p)
     v.cross(p, o.format_agrees, needs=("out", "spectrum_out", "format"))
     p.set_defaults(run=run_timeseries)
 
@@ -487,8 +492,8 @@ def run_timeseries(args) -> int:
 
             title = f"{model.title}: {_params_text(system)}" if _params_text(system) else model.title
             top_frequency = args.max_frequency * (spec.frequency[1] / series.spectrum.frequency[1])   # in Hz, too
-            writers.append(lambda: [plot_timeseries(shown, args.plot, coordinate=coordinate, title=title,
-                                                    window=args.window, max_frequency=top_frequency)])
+            writers.append(lambda: [plot_timeseries(shown, args.plot, coordinate=coordinate, window=args.window,
+                                                    max_frequency=top_frequency, **o.figure(args, title))])
         written = write_each(writers)
     return _finish(None, written, "", deferred)
 

@@ -58,10 +58,11 @@ def model_meta(model, argv: Sequence[str], options: dict | None) -> dict[str, An
 
 
 def save_curve(branches, *, out: Path | None, plot: Path | None, state_names: Sequence[str], param: str,
-               title: str, meta: dict[str, Any], scales: dict[str, float] | None = None) -> list[Path]:
+               title: str, meta: dict[str, Any], scales: dict[str, float] | None = None,
+               size: tuple[float, float] | None = None, style: str = "paper") -> list[Path]:
     """Write the branch table (with its sidecar, or as ``X.mat``) and the figure, those asked for; return the paths
     written. With ``scales`` (``--units physical``) the table and the figure are in physical units
-    (:func:`in_units`)."""
+    (:func:`in_units`). ``title``, ``size``, ``style``: the figure's options (:func:`gearsym.cli.options.figure`)."""
     from gearsym.io.atomic import write_each
     from gearsym.io.export import write_result
     from gearsym.io.tables import MESH_COLUMNS, branch_columns, branch_ends, branch_meshes, branch_rows
@@ -70,7 +71,7 @@ def save_curve(branches, *, out: Path | None, plot: Path | None, state_names: Se
         from gearsym.plot.resonance import plot_resonance
 
         shown, xlabel = figure_axis(branches, param, scales)
-        return [plot_resonance(shown, plot, param=param, title=title, xlabel=xlabel)]
+        return [plot_resonance(shown, plot, param=param, title=title, xlabel=xlabel, size=size, style=style)]
 
     def table() -> tuple[Path, ...]:
         meshes = branch_meshes(branches)

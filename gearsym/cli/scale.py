@@ -62,6 +62,7 @@ def add_map(sub) -> None:
                         "(default period)")
     o.add(p, o.SET, o.STEPS, o.TRANSIENT_PERIODS, o.RECORD, o.MAX_PERIOD, o.WORKERS, o.SCHEDULER, o.TABLE, o.FORMAT,
           o.PLOT, o.UNITS, o.RESUME, o.OVERWRITE, o.MAX_POINTS, o.TIME_LIMIT, o.QUIET)
+    o.add_figure(p)
     v.cross(p, o.format_agrees, needs=("out", "format"))
     v.cross(p, lambda a: v.swept(a, {a.x[0]: "--x", a.y[0]: "--y"}), needs=("set", "x", "y"))
     v.plan(p, partial_outputs, needs=("out",))
@@ -300,7 +301,7 @@ def _plot(points, x, y, args, model, scales=None) -> Path:
 
     (xs, xlabel), (ys, ylabel) = axis(x), axis(y)
     return plot_plane(xs, ys, values, labels, args.plot, xparam=x.param, yparam=y.param, quantity=args.quantity,
-                      title=model.title, xlabel=xlabel, ylabel=ylabel, value_unit="1/s" if rate != 1.0 else "")
+                      xlabel=xlabel, ylabel=ylabel, value_unit="1/s" if rate != 1.0 else "", **o.figure(args, model.title))
 
 
 def _summary(points, quantity: str, x, y) -> None:
