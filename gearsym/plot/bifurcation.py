@@ -32,8 +32,8 @@ def plot_bifurcation(table: SweepTable, path: str | Path, *, coordinate: int = 0
     ``xlabel``: the horizontal axis label (default the symbol of the parameter). ``title``, ``size`` (inches)
     and ``style`` (``"paper"``, ``"screen"``): the figure options of :mod:`gearsym.plot.style`.
     """
-    xlabel = symbol(table.param) if xlabel is None else xlabel
-    with styled(title=title, size=size, style=style) as look:
+    with styled(title=title, size=size, style=style) as look:   # the options checked before the data is read
+        xlabel = symbol(table.param) if xlabel is None else xlabel
         sweeps = [s for s in ("up", "down", "fixed") if table.sweep(s)]
         if lyapunov_panel:
             fig, (ax, bx) = plt.subplots(2, 1, figsize=look.figsize((7, 5.2)), sharex=True,
