@@ -50,14 +50,9 @@ def title_problem(text: object, *, limit: int = TITLE_MAX) -> str | None:
     (:data:`TITLE_MAX` for a model; a figure's title may hold more,
     :data:`gearsym.plot.style.TITLE_MAX`).
     """
-    if not isinstance(text, str):
-        return f"must be a string, not {shown(text)}"
-    if len(text) > limit:
-        return f"is {len(text)} characters long; at most {limit} are allowed"
-    bad = sorted({f"U+{ord(c):04X}" for c in text if not c.isprintable()})
-    if bad:
-        return f"must be one line of printable characters (found {', '.join(bad[:5])})"
-    return None
+    from gearsym.io.terminal import line_problem
+
+    return line_problem(text, limit=limit)
 
 
 def identifier_problem(name: object, *, symbol: bool = True) -> str | None:

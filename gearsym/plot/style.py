@@ -116,10 +116,10 @@ def length_problem(which: str, value: object) -> str | None:
 
 def title_problem(title: object) -> str | None:
     """Why ``title`` cannot be a figure's title, or ``None`` if it can: one line of printable text, at most
-    :data:`TITLE_MAX` characters (the rule of a model's title, :func:`gearsym.models.names.title_problem`)."""
-    from gearsym.models.names import title_problem as rule
+    :data:`TITLE_MAX` characters (the rule of a model's title: :func:`gearsym.io.terminal.line_problem`)."""
+    from gearsym.io.terminal import line_problem
 
-    return rule(title, limit=TITLE_MAX)
+    return line_problem(title, limit=TITLE_MAX)
 
 
 def style_problem(style: object) -> str | None:
