@@ -75,7 +75,7 @@ class FixedRows:
         sample, states, (label, period, lam, lam_per_period, lam_error, _) = \
             cells[2], cells[3:3 + self.n], cells[3 + self.n:3 + self.n + 6]
         if self._mesh_values(cells[3 + self.n + 6:]) is None:
-            return "has mesh quantities that are not numbers and a regime"
+            return "has mesh quantities out of their ranges (or not numbers and a regime)"
         if sample != "" and not (sample.isascii() and sample.isdigit() and int(sample) < self.record):
             return f"has sample '{sample[:40]}', not one of 0 to {self.record - 1}"
         try:
@@ -149,7 +149,8 @@ class FixedRows:
                 numbers = [float(c) for c in four[:3]]
             except ValueError:
                 return None
-            if four[3] not in REGIMES:
+            force, factor, loss = numbers   # K_v: nan without a static force, below 0 all on the back side
+            if four[3] not in REGIMES or not math.isfinite(force) or not 0.0 <= loss <= 1.0 or math.isinf(factor):
                 return None
             found.append(TableMesh(mesh, *numbers, four[3]))
         return tuple(found), cells[-1]

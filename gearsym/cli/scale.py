@@ -83,10 +83,13 @@ class _Rows:
     values), not one already read, with a motion label the map can give and a
     value that fits it: for ``period``, the label's period (a whole number
     from 1 to ``max_period``) or ``nan`` for a label without one; for
-    ``regime`` 0, 1, 2 or ``nan``; for ``contact_loss`` a fraction in [0, 1]
-    or ``nan``; for ``lambda1`` and ``dynamic_factor``, a finite number or
-    ``nan``.
+    ``regime`` 0, 1 or 2 and for ``contact_loss`` a fraction in [0, 1] (``nan``
+    for a point labelled ``divergent`` or ``failed``, which has no motion to
+    measure, as for ``dynamic_factor``); for ``lambda1`` and
+    ``dynamic_factor``, a finite number or ``nan``.
     """
+
+    UNMEASURED = ("divergent", "failed")
 
     def __init__(self, x, y, quantity: str, max_period: int):
         from gearsym.analysis.plane import grid
@@ -116,11 +119,13 @@ class _Rows:
             return f"has '{label[:40]}', not a motion label"
         if self.quantity == "period":
             fits = (n == 0 and math.isnan(value)) or (n > 0 and value == n)
+        elif label in self.UNMEASURED and self.quantity in MESH_QUANTITIES:   # no motion to measure
+            fits = math.isnan(value)
         elif self.quantity == "regime":
-            fits = math.isnan(value) or value in (0.0, 1.0, 2.0)
+            fits = value in (0.0, 1.0, 2.0)
         elif self.quantity == "contact_loss":
-            fits = math.isnan(value) or 0.0 <= value <= 1.0
-        else:   # lambda1, dynamic_factor (a max force below zero, all on the back side, gives K_v < 0)
+            fits = 0.0 <= value <= 1.0
+        else:   # lambda1, dynamic_factor (nan without a static mesh force; all on the back side, K_v < 0)
             fits = math.isfinite(value) or math.isnan(value)
         if not fits:
             return f"has {self.quantity} {values[5][:40]}, which is not a value for '{label}'"

@@ -18,14 +18,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from gearsym.plot.figures import save, text  # noqa: E402
 from gearsym.plot.placement import place_region_labels  # noqa: E402
-from gearsym.plot.style import styled, symbol  # noqa: E402
+from gearsym.plot.style import REGIME_SHADES, styled, symbol  # noqa: E402
 
 STYLES = {"fold": dict(color="black", linestyle="-", linewidth=1.2),
           "period-doubling": dict(color="black", linestyle="--", linewidth=1.2),
           "neimark-sacker": dict(color="black", linestyle=":", linewidth=1.5),
           "grazing": dict(color="teal", linestyle="-.", linewidth=1.2)}
 """Line style of each locus kind: fold solid, period doubling dashed, Neimark-Sacker dotted, grazing teal dash-dot."""
-REGIME_SHADES = {"no-impact": "#d9ecd0", "single-sided": "#fbe3b8", "double-sided": "#f4bcbc"}
 """The shade of a region by its strongest impact regime."""
 MARKERS = {"cusp": "^", "fold-flip": "s", "1:2 resonance": "D", "1:1 resonance": "o"}
 WIDTH = {1: 1.2, 2: 0.9, 4: 0.7}

@@ -14,7 +14,7 @@ from matplotlib.colors import BoundaryNorm, ListedColormap  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
 from gearsym.plot.figures import figure_format, save  # noqa: E402
-from gearsym.plot.style import motion_colour, styled, symbol, title_lines  # noqa: E402
+from gearsym.plot.style import REGIME_SHADES, motion_colour, styled, symbol, title_lines  # noqa: E402
 
 APERIODIC = ("quasi-periodic", "chaotic", "unresolved")
 QUANTITY_LABELS = {"period": "period (forcing periods)", "lambda1": "largest Lyapunov exponent λ1",
@@ -64,9 +64,16 @@ def _draw(xs, ys, values, labels, path, *, axes, quantity, title, look) -> Path:
         reach = float(np.max(np.abs(finite))) if finite.size and np.max(np.abs(finite)) > 0 else 1.0
         norm = TwoSlopeNorm(vcenter=0.0, vmin=-reach, vmax=reach)
     cmap = plt.get_cmap("RdBu_r" if quantity == "lambda1" else "viridis").with_extremes(bad="lightgray")
+    if quantity == "regime":   # three fixed colours, the same in every map: 0 no-impact, 1 single-, 2 double-sided
+        from gearsym.analysis.gear_quantities import REGIMES
+
+        cmap = ListedColormap([REGIME_SHADES[r] for r in REGIMES]).with_extremes(bad="lightgray")
+        norm = BoundaryNorm(np.arange(len(REGIMES) + 1) - 0.5, len(REGIMES))
     shown = left.imshow(np.ma.masked_invalid(values), origin="lower", aspect="auto", extent=extent, cmap=cmap,
                         interpolation="nearest", norm=norm)
-    fig.colorbar(shown, ax=left, label=axes[2])
+    bar = fig.colorbar(shown, ax=left, label=axes[2])
+    if quantity == "regime":
+        bar.set_ticks(range(len(REGIMES)), labels=list(REGIMES))
     left.set_title(axes[2] + " (gray: none)")
 
     order = _label_order({lab for row in labels for lab in row})

@@ -87,6 +87,10 @@ class Look:
         return default[0] * SCALE[self.style], default[1] * SCALE[self.style]
 
 
+REGIME_SHADES = {"no-impact": "#d9ecd0", "single-sided": "#fbe3b8", "double-sided": "#f4bcbc"}
+"""The shade of each impact regime, the same in every chart and map."""
+
+
 def size_problems(size: object) -> list[str]:
     """Why ``size`` cannot be a figure's ``(width, height)`` in inches (none: ``[]``; ``None`` is the figure
     type's own size): two finite numbers, each in [:data:`MIN_SIZE`, :data:`MAX_SIZE`].

@@ -179,3 +179,17 @@ def test_a_gear_train_resumes_with_its_mesh_quantities(tmp_path, computed, capsy
     assert main([*run, "--out", str(out), "--resume"]) == 0
     assert "2 of 5 points already done" in capsys.readouterr().err and len(computed) == 3
     assert out.read_bytes() == reference.read_bytes()
+
+
+@pytest.mark.parametrize("column, value", [("contact_loss_m", "nan"), ("contact_loss_m", "1.5"),
+                                           ("max_force_m", "inf"), ("K_v_m", "-inf"), ("regime_m", "banana")])
+def test_a_mesh_value_no_diagram_can_hold_is_not_read_back(column, value):
+    """Every row of a point changed alike (so the point stays whole): a value outside its range is refused."""
+    system = load_system("kahraman_sdof", backend="c")
+    check = FixedRows(system, "omega", [0.8], record=1, max_period=2, meshes=("m",))
+    good = {"sweep": "fixed", "omega": repr(0.8), "sample": "0", **{s: "0.5" for s in system.state_names},
+            "label": "period-1", "period": "1", "lambda1": "-0.1", "lambda1_per_period": repr(-0.1 * system.with_params(
+                omega=0.8).forcing_period), "lambda1_error": "0.0", "reason": "", "max_force_m": "0.3",
+            "K_v_m": "2.5", "contact_loss_m": "0.25", "regime_m": "single-sided", "quantities_over": "orbit (1 T)"}
+    assert check(dict(good)) is None
+    assert check(good | {column: value}) == "has mesh quantities out of their ranges (or not numbers and a regime)"

@@ -205,6 +205,23 @@ def test_map_figure(drawn, tmp_path):
     assert len(colours) == 5 == len(set(colours))   # every motion label its own colour
 
 
+def test_a_regime_map_has_one_fixed_colour_per_regime(drawn, tmp_path):
+    """The colour of single-sided is the same whether or not the map also holds double-sided points."""
+    from matplotlib.colors import to_rgba
+
+    from gearsym.plot.plane import plot_plane
+    from gearsym.plot.style import REGIME_SHADES
+
+    labels = [["period-1", "period-1"]]
+    for k, values in enumerate((np.array([[0.0, 1.0]]), np.array([[1.0, 2.0]]))):
+        plot_plane([1.0, 1.1], [0.2], values, labels, tmp_path / f"r{k}.png", xparam="omega", yparam="F",
+                   quantity="regime")
+        image = drawn[-1].axes[0].get_images()[0]
+        assert tuple(image.cmap(image.norm(1.0))) == to_rgba(REGIME_SHADES["single-sided"])
+        bar = drawn[-1].axes[-1]
+        assert [t.get_text() for t in bar.get_yticklabels()] == ["no-impact", "single-sided", "double-sided"]
+
+
 def test_basins_figure(duffing, drawn, tmp_path):
     from gearsym.analysis.basins import BasinSettings, basins
     from gearsym.plot.basins import plot_basins

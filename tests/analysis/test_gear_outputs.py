@@ -330,15 +330,19 @@ def test_the_time_series_figure_in_physical_units_labels_seconds_and_hertz(serie
     np.testing.assert_allclose(f[4], 1 / (series.period * sc["time"]), rtol=1e-12)   # the mesh frequency in Hz
 
 
-@pytest.mark.parametrize("quantity, good, bad", [("regime", ["0.0", "2.0", "nan"], ["1.5", "3.0", "-1.0"]),
-                                                 ("contact_loss", ["0.0", "0.25", "1.0", "nan"], ["1.5", "-0.1"]),
-                                                 ("dynamic_factor", ["2.5", "nan"], ["inf"])])
-def test_a_resumed_map_reads_back_only_values_a_mesh_quantity_can_have(quantity, good, bad):
+@pytest.mark.parametrize("quantity, label, good, bad", [
+    ("regime", "period-1", ["0.0", "2.0"], ["1.5", "3.0", "-1.0", "nan"]),
+    ("regime", "divergent", ["nan"], ["0.0"]),
+    ("contact_loss", "unresolved", ["0.0", "0.25", "1.0"], ["1.5", "-0.1", "nan"]),
+    ("contact_loss", "failed", ["nan"], ["0.0"]),
+    ("dynamic_factor", "period-1", ["2.5", "-3.0", "nan"], ["inf"]),   # K_v < 0: all on the back side
+    ("dynamic_factor", "divergent", ["nan"], ["2.5"])])
+def test_a_resumed_map_reads_back_only_values_a_mesh_quantity_can_have(quantity, label, good, bad):
+    """A measured motion has a regime and a contact loss; a divergent or failed point has no motion to measure."""
     from gearsym.cli.scale import _Rows
 
     def row(value):
-        return {"index": "0", "ix": "0", "iy": "0", "omega": "0.5", "zeta": "0.05", quantity: value,
-                "label": "period-1"}
+        return {"index": "0", "ix": "0", "iy": "0", "omega": "0.5", "zeta": "0.05", quantity: value, "label": label}
     for value in good:
         assert _Rows(Axis("omega", 0.5, 0.5, 1), Axis("zeta", 0.05, 0.05, 1), quantity, 4)(row(value)) is None
     for value in bad:
