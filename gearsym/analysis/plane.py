@@ -89,6 +89,9 @@ class Axis:
         if isinstance(self.count, bool) or not isinstance(self.count, Integral) or not 1 <= self.count <= MAX_POINTS:
             problems.append(f"the {self.param} axis needs a whole number of points in [1, {MAX_POINTS}], "
                             f"not {self.count!r}")
+        elif self.count == 1 and not problems and float(self.start) != float(self.stop):   # else stop is dropped
+            problems.append(f"the {self.param} axis has one point, so its start and stop must be equal, not "
+                            f"{float(self.start):g} and {float(self.stop):g}")
         if problems:
             raise SettingsError(problems)
 

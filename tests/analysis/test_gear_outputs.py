@@ -194,7 +194,7 @@ def test_a_mesh_quantity_of_a_model_without_meshes_is_one_line_and_exit_2(tmp_pa
     assert code == 2 and len(err) == 1 and "mathieu has no meshes" in err[0] and "contact loss" in err[0]
     assert not list(tmp_path.iterdir())
     with pytest.raises(NoMeshError, match="no meshes"):
-        parameter_plane(ode("mathieu"), Axis("a", 0.1, 0.2, 2), Axis("q", 0.1, 0.2, 1),
+        parameter_plane(ode("mathieu"), Axis("a", 0.1, 0.2, 2), Axis("q", 0.1, 0.1, 1),
                         plane=PlaneSettings(quantity="regime"))
 
 

@@ -34,6 +34,9 @@ def test_axes_and_the_grid():
     assert Axis("omega", 1.0, 2.0, 5).values() == [1.0, 1.25, 1.5, 1.75, 2.0]
     assert Axis("omega", 0.1, 0.7, 7).values()[-1] == 0.7
     assert Axis("zeta", 0.3, 0.3, 1).values() == [0.3]
+    with pytest.raises(SettingsError, match=r"the zeta axis has one point, so its start and stop must be equal, "
+                                            r"not 0.05 and 0.1"):
+        Axis("zeta", 0.05, 0.1, 1)   # it would compute 0.05 alone and say [0.05, 0.1]
     cells = grid(Axis("a", 0.0, 1.0, 3), Axis("b", 5.0, 6.0, 2))
     assert [c[0] for c in cells] == list(range(6))
     assert cells[4] == (4, 1, 1, 0.5, 6.0)
