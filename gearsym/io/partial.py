@@ -68,6 +68,15 @@ def _same(a: Any, b: Any) -> bool:
     return json.dumps(json_safe(a), sort_keys=True) == json.dumps(json_safe(b), sort_keys=True)
 
 
+def _differences(there: Any, now: Any, path: str = "") -> list[tuple[str, Any, Any]]:
+    """``(key, there, now)`` of each leaf in which two definitions differ; a key under a table is dotted
+    (``sweep_settings.record``), so a changed setting is named, not the whole table it sits in."""
+    if isinstance(there, dict) and isinstance(now, dict):
+        return [d for k in sorted(set(there) | set(now), key=str)
+                for d in _differences(there.get(k), now.get(k), f"{path}.{k}" if path else str(k))]
+    return [] if _same(there, now) else [(path, there, now)]
+
+
 @dataclass
 class Resumed:
     """What :meth:`PartialTable.resume` kept: the rows that check, and why each other line was dropped.
@@ -168,12 +177,11 @@ class PartialTable:
             raise ResumeError([f"cannot resume from {self.path}: {p}; {AFRESH}" for p in err.problems]) from None
         found = meta.get("definition", {})
         found = found if isinstance(found, dict) else {}
-        differ = [k for k in sorted(set(found) | set(self.definition)) if not _same(found.get(k), self.definition.get(k))]
+        differ = _differences(found, self.definition)
         if differ:
             raise ResumeError([f"cannot resume from {self.path}: it was made by another run "
-                               f"({k}: {dumps(found.get(k), indent=None)[:200]} there, "
-                               f"{dumps(self.definition.get(k), indent=None)[:200]} now); "
-                               f"continue with that run's settings, or {AFRESH}" for k in differ])
+                               f"({k}: {dumps(there, indent=None)[:200]} there, {dumps(now, indent=None)[:200]} now); "
+                               f"continue with that run's settings, or {AFRESH}" for k, there, now in differ])
         salt = meta.get("row_salt")
         if not isinstance(salt, str) or not re.fullmatch(r"[0-9a-f]{32}", salt):
             raise ResumeError(f"cannot resume from {self.path}: its sidecar {self.sidecar} records no row digest "

@@ -148,7 +148,8 @@ def test_a_partial_table_of_another_run_is_refused(tmp_path, monkeypatch, capsys
     assert main([*SMALL[:-4], "--record", "24", "--max-period", "4", "--out", str(out), "--resume"]) == 2
     err = capsys.readouterr().err
     assert f"cannot resume from {partial}: it was made by another run" in err
-    assert '"record": 20' in err and '"record": 24' in err and "Traceback" not in err
+    assert "(plane.record: 20 there, 24 now)" in err and "Traceback" not in err   # the setting, not its table
+    assert len(err.strip().splitlines()) == 1
     assert "--overwrite" in err
     assert (partial.read_bytes(), partial.with_suffix(".json").read_bytes()) == before  # left as it was
 
