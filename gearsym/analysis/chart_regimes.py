@@ -21,6 +21,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from gearsym.analysis.classify import FAILURES
 from gearsym.analysis.gear_quantities import REGIMES, run_quantities
 from gearsym.compile.system import System
 from gearsym.engine.settings import Settings
@@ -49,7 +50,7 @@ def outcome_regimes(system: System, outcome, *, settings: Settings = Settings(),
         not be measured.
     """
     period = system.forcing_period
-    if outcome.label in ("divergent", "failed") or period is None or not np.all(np.isfinite(outcome.end_state)):
+    if outcome.label in FAILURES or period is None or not np.all(np.isfinite(outcome.end_state)):
         return (), None, 0.0
     if outcome.shooting_state is not None and outcome.period:
         start, span = outcome.shooting_state, outcome.period * period

@@ -33,6 +33,8 @@ from gearsym.engine.settings import check_fields, check_types
 from gearsym.errors import SettingsError
 
 LABELS = ("period-n", "quasi-periodic", "chaotic", "unresolved", "divergent", "failed")
+FAILURES = ("divergent", "failed")
+"""The labels of a point with no motion to measure (a run that diverged or failed)."""
 
 
 def label_period(text: object, *, max_period: int | None = None) -> int | None:

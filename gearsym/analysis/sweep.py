@@ -231,6 +231,11 @@ class SweepTable:
         return [*cells, p.quantities_over or f"not measured: {p.motion.label}"]
 
 
+def table_meshes(system: System, ss: SweepSettings) -> tuple[str, ...]:
+    """The meshes whose quantities a diagram's table has columns for: a gear train's, with ``mesh_quantities``."""
+    return tuple(system.mesh_names) if ss.mesh_quantities else ()
+
+
 def parameter_values(start: float, stop: float, step: float) -> np.ndarray:
     """``min(start, stop)`` to ``max(start, stop)`` in steps of ``step``, the end included within rounding.
 
@@ -584,8 +589,7 @@ def bifurcation_diagram(system: System, *, param: str = "omega", start: float, s
     total = sum(len(v) for _, v in runs)
 
     def table(complete: bool) -> SweepTable:
-        meshes = tuple(system.mesh_names) if ss.mesh_quantities else ()
-        return SweepTable(param, tuple(done), system.state_names, complete, ss, meshes)
+        return SweepTable(param, tuple(done), system.state_names, complete, ss, table_meshes(system, ss))
 
     try:
         with progress_bar(total - len(kept), enabled=ss.progress, desc=runs[0][0]) as bar:

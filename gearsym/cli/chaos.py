@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 
 from gearsym.cli import options as o
 from gearsym.cli import validate as v
-from gearsym.cli.fixed_table import open_partial, point_writer, table_meshes
+from gearsym.cli.fixed_table import open_partial, point_writer
 from gearsym.cli.results import partial_outputs, resume_problems
 from gearsym.io import paths
 from gearsym.io.atomic import write_each
@@ -173,8 +173,7 @@ def run_bifurcation(args) -> int:
     partial, earlier = open_partial(args, system, model, meta, settings=settings, ss=ss, cs=cs) \
         if args.fixed_start else (None, [])
     resumed = {} if partial is None else {"earlier": earlier,
-                                          "on_point": point_writer(partial, args.param, system.state_names,
-                                                                      table_meshes(system, ss))}
+                                          "on_point": point_writer(partial, args.param, system, ss)}
     try:
         with limited(limits):
             table = bifurcation_diagram(system, param=args.param, start=args.range[0], stop=args.range[1],

@@ -22,9 +22,6 @@ from typing import NamedTuple
 
 from gearsym.io.terminal import say
 
-REGIMES = ("no-impact", "single-sided", "double-sided")
-
-
 class TableMesh(NamedTuple):
     """A mesh's cells of a fixed-start point read back from its partial table: what the table shows of its
     :class:`~gearsym.analysis.gear_quantities.MeshSummary`, and all that the complete table needs again."""
@@ -34,11 +31,6 @@ class TableMesh(NamedTuple):
     dynamic_factor: float
     contact_loss: float
     regime: str
-
-
-def table_meshes(system, ss) -> tuple[str, ...]:
-    """The meshes a diagram's table has columns for (as :func:`~gearsym.analysis.sweep.bifurcation_diagram`)."""
-    return tuple(system.mesh_names) if ss.mesh_quantities else ()
 
 
 class FixedRows:
@@ -59,8 +51,10 @@ class FixedRows:
         self.system, self.param, self.record, self.max_period = system, param, record, max_period
         self.values = {repr(float(v)): float(v) for v in values}
         self.n = system.n_state
+        from gearsym.io.tables import MESH_COLUMNS
+
         self.meshes = tuple(meshes)
-        self.width = 3 + self.n + 6 + (4 * len(self.meshes) + 1 if self.meshes else 0)
+        self.width = 3 + self.n + 6 + (len(MESH_COLUMNS) * len(self.meshes) + 1 if self.meshes else 0)
         self.rows: dict[float, list[list[str]]] = {}
 
     def __call__(self, row: dict[str, str]) -> str | None:
@@ -138,6 +132,8 @@ class FixedRows:
 
     def _mesh_values(self, cells):
         """``(quantities, quantities_over)`` of a row's mesh cells (``((), "")`` without meshes); None if unsound."""
+        from gearsym.analysis.gear_quantities import REGIMES
+
         if not self.meshes:
             return () if not cells else None, ""
         found = []
@@ -166,7 +162,7 @@ def open_partial(args, system, model, meta: dict, *, settings, ss, cs):
     ResumeError
         The partial table is another run's, or not what gearsym writes (:meth:`PartialTable.resume`).
     """
-    from gearsym.analysis.sweep import SweepTable, parameter_values
+    from gearsym.analysis.sweep import SweepTable, parameter_values, table_meshes
     from gearsym.cli.results import settings_dict
     from gearsym.io.partial import PartialTable
 
@@ -178,7 +174,7 @@ def open_partial(args, system, model, meta: dict, *, settings, ss, cs):
                   "y0": None if args.y0 is None else [float(v) for v in args.y0], "settings": settings.as_dict(),
                   "sweep_settings": {k: v for k, v in settings_dict(ss).items() if k != "progress"},
                   "classify": settings_dict(cs)}
-    meshes = table_meshes(system, ss)
+    meshes = table_meshes(system, ss)   # the columns bifurcation_diagram's table has
     table = PartialTable(args.out, SweepTable(args.param, (), system.state_names, meshes=meshes).columns(),
                          definition)
     earlier: list = []
@@ -198,14 +194,16 @@ def open_partial(args, system, model, meta: dict, *, settings, ss, cs):
     return table, earlier
 
 
-def point_writer(table, param: str, state_names, meshes: tuple[str, ...] = ()):
+def point_writer(table, param: str, system, ss):
     """``on_point`` of :func:`~gearsym.analysis.sweep.bifurcation_diagram`: a finished point's rows, appended."""
-    from gearsym.analysis.sweep import SweepTable
+    from gearsym.analysis.sweep import SweepTable, table_meshes
+
+    names, meshes = tuple(system.state_names), table_meshes(system, ss)
 
     def write(point) -> None:
-        for row in SweepTable(param, (point,), tuple(state_names), meshes=tuple(meshes)).iter_rows():
+        for row in SweepTable(param, (point,), names, meshes=meshes).iter_rows():
             table.append(row)
     return write
 
 
-__all__ = ["FixedRows", "TableMesh", "open_partial", "point_writer", "table_meshes"]
+__all__ = ["FixedRows", "TableMesh", "open_partial", "point_writer"]

@@ -89,8 +89,6 @@ class _Rows:
     ``dynamic_factor``, a finite number or ``nan``.
     """
 
-    UNMEASURED = ("divergent", "failed")
-
     def __init__(self, x, y, quantity: str, max_period: int):
         from gearsym.analysis.plane import grid
 
@@ -100,7 +98,7 @@ class _Rows:
         self.seen: set[int] = set()
 
     def __call__(self, row: dict[str, str]) -> str | None:
-        from gearsym.analysis.classify import label_period
+        from gearsym.analysis.classify import FAILURES, label_period
         from gearsym.analysis.plane import PlanePoint
 
         values = list(row.values())
@@ -119,7 +117,7 @@ class _Rows:
             return f"has '{label[:40]}', not a motion label"
         if self.quantity == "period":
             fits = (n == 0 and math.isnan(value)) or (n > 0 and value == n)
-        elif label in self.UNMEASURED and self.quantity in MESH_QUANTITIES:   # no motion to measure
+        elif label in FAILURES and self.quantity in MESH_QUANTITIES:   # no motion to measure
             fits = math.isnan(value)
         elif self.quantity == "regime":
             fits = value in (0.0, 1.0, 2.0)

@@ -69,15 +69,20 @@ def say(text: object = "", *, err: bool = False, stream: TextIO | None = None, e
     target.flush()
 
 
-__all__ = ["ERASE_LINE", "line_problem", "say"]
+__all__ = ["ERASE_LINE", "line_problem", "say", "shown"]
+
+
+def shown(value: object, limit: int = 60) -> str:
+    """``repr(value)``, cut to ``limit`` characters for a message."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def line_problem(text: object, *, limit: int) -> str | None:
     """Why ``text`` cannot be shown as one line of a terminal or a figure, or ``None`` if it can: a string of
     printable characters (no control characters, which could rewrite a terminal), at most ``limit`` long."""
     if not isinstance(text, str):
-        shown = repr(text)
-        return f"must be a string, not {shown if len(shown) <= 60 else shown[:57] + '...'}"
+        return f"must be a string, not {shown(text)}"
     if len(text) > limit:
         return f"is {len(text)} characters long; at most {limit} are allowed"
     bad = sorted({f"U+{ord(c):04X}" for c in text if not c.isprintable()})

@@ -14,6 +14,8 @@ from __future__ import annotations
 import keyword
 import re
 
+from gearsym.io.terminal import line_problem, shown
+
 _IDENT = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,62}$")
 
 C_KEYWORDS = frozenset(
@@ -35,12 +37,6 @@ RESERVED = frozenset(
 TITLE_MAX = 200
 
 
-def shown(value: object, limit: int = 60) -> str:
-    """``repr(value)``, cut to ``limit`` characters for a message."""
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
 def title_problem(text: object, *, limit: int = TITLE_MAX) -> str | None:
     """Why ``text`` cannot be a model title, or ``None`` if it can.
 
@@ -50,8 +46,6 @@ def title_problem(text: object, *, limit: int = TITLE_MAX) -> str | None:
     (:data:`TITLE_MAX` for a model; a figure's title may hold more,
     :data:`gearsym.plot.style.TITLE_MAX`).
     """
-    from gearsym.io.terminal import line_problem
-
     return line_problem(text, limit=limit)
 
 

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from gearsym.analysis.classify import FAILURES
 from gearsym.plot.figures import plt, save, text
 from gearsym.plot.style import styled, symbol
 
@@ -48,7 +49,7 @@ def plot_bifurcation(table: SweepTable, path: str | Path, *, coordinate: int = 0
             size = 1.0 if name != "down" else 0.6
             ax.plot(xs, ys, ls="", marker="o", ms=size, color=COLOURS[name], alpha=0.8 if len(sweeps) > 1 else 1,
                     label=NAMES[name], rasterized=True)
-            bad = [p.value for p in pts if p.label in ("divergent", "failed")]
+            bad = [p.value for p in pts if p.label in FAILURES]
             if bad:
                 ax.plot(bad, [0.0] * len(bad), "x", color=COLOURS[name], ms=3, transform=ax.get_xaxis_transform(),
                         clip_on=False, label=f"divergent or failed ({NAMES[name]})")
@@ -68,7 +69,7 @@ def plot_bifurcation(table: SweepTable, path: str | Path, *, coordinate: int = 0
             outside = sum(1 for p in table.points for s in p.samples if not ylim[0] <= s[coordinate] <= ylim[1])
             if outside:
                 ax.set_ylabel(f"{symbol(table.state_names[coordinate])} at phase 0 ({outside} samples beyond the range)")
-        if len(sweeps) > 1 or any(p.label in ("divergent", "failed") for p in table.points):
+        if len(sweeps) > 1 or any(p.label in FAILURES for p in table.points):
             ax.legend(loc="best", markerscale=6, frameon=False)
         if title:
             ax.set_title(text(title))
