@@ -35,12 +35,16 @@ def pytest_collection_modifyitems(config, items):
 
 
 def _real_compiler() -> str | None:
-    """``$CC`` as the user set it, else the first system compiler gearsym would take (none: ziglang's or none)."""
-    if os.environ.get("CC", "").strip():
-        return os.environ["CC"]
-    if os.environ.get("GEARSYM_CC", "").strip().lower() == "zig":
+    """The compiler command gearsym would choose (:func:`gearsym.compile.cc.find_compiler`: ``$CC``, else the
+    system's, else ziglang's); ``None`` without one, or with ``GEARSYM_CC=zig``, which never reads ``$CC``."""
+    from gearsym.compile import cc
+    from gearsym.errors import SettingsError
+
+    try:
+        found = None if cc.compiler_choice() == cc.ZIG else cc.find_compiler()
+    except SettingsError:   # a GEARSYM_CC gearsym refuses: the tests say so, not this hook
         return None
-    return next((shutil.which(name) for name in ("cc", "gcc", "clang") if shutil.which(name)), None)
+    return None if found is None else found[0]
 
 
 def pytest_configure(config):

@@ -9,7 +9,6 @@ import pkgutil
 
 import numpy as np
 import pytest
-from matplotlib.figure import Figure
 from matplotlib.image import imread
 
 import gearsym.plot
@@ -29,19 +28,6 @@ def plot_functions():
 
 
 FUNCTIONS = plot_functions()
-
-
-@pytest.fixture
-def drawn(monkeypatch):
-    figures = []
-    real = Figure.savefig
-
-    def savefig(self, *args, **kwargs):
-        figures.append(self)
-        return real(self, *args, **kwargs)
-
-    monkeypatch.setattr(Figure, "savefig", savefig)
-    return figures
 
 
 def plane(path, **options):

@@ -27,20 +27,6 @@ def duffing():
     return gearsym.load_system(str(ODE / "duffing.toml"), backend="c")
 
 
-@pytest.fixture
-def drawn(monkeypatch):
-    """The figures saved while the test runs (each is closed after saving, its artists are kept)."""
-    figures = []
-    real = Figure.savefig
-
-    def savefig(self, *args, **kwargs):
-        figures.append(self)
-        return real(self, *args, **kwargs)
-
-    monkeypatch.setattr(Figure, "savefig", savefig)
-    return figures
-
-
 def check_style(fig, *, title: str = TITLE) -> None:
     data_axes = [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]
     for ax in data_axes:   # a panel sharing its x axis with one below is labelled there

@@ -14,7 +14,7 @@ from gearsym.compile import cc
 from tests.faults.cache_support import OSCILLATOR
 
 
-def _real_compiler(patch) -> None:
+def _system_compiler(patch) -> None:
     """No ``$CC`` from the user's environment: the system compiler, through the suite's memoising front if it
     runs (tests/conftest.py; the real compiler still builds each distinct source once)."""
     if "GEARSYM_TEST_REAL_CC" not in os.environ:
@@ -27,7 +27,7 @@ def private_cache(tmp_path_factory):
     user's cache, even in tests that do not ask for a fresh one."""
     with pytest.MonkeyPatch.context() as patch:
         patch.setenv("GEARSYM_CACHE_DIR", str(tmp_path_factory.mktemp("module-cache")))
-        _real_compiler(patch)
+        _system_compiler(patch)
         patch.delenv("GEARSYM_LOCK_TIMEOUT", raising=False)
         yield
 
@@ -49,7 +49,7 @@ def fresh(tmp_path, monkeypatch):
     """An empty private cache, the system compiler, and a private temporary directory."""
     root = tmp_path / "cache"
     monkeypatch.setenv("GEARSYM_CACHE_DIR", str(root))
-    _real_compiler(monkeypatch)
+    _system_compiler(monkeypatch)
     monkeypatch.delenv("GEARSYM_LOCK_TIMEOUT", raising=False)
     (tmp_path / "tmp").mkdir()
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
