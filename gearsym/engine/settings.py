@@ -13,6 +13,7 @@ from dataclasses import dataclass, fields
 from numbers import Integral, Real
 
 from gearsym.errors import SettingsError, TypeProblem
+from gearsym.io.terminal import shown
 
 METHODS = ("rk4", "dp45")
 EVENT_MODES = ("locate", "paper")
@@ -40,20 +41,16 @@ def _finite(value) -> bool:
         return False
 
 
-def _shown(value) -> str:
-    text = repr(value)
-    return text if len(text) <= 40 else text[:37] + "..."
-
-
 def _positive(problems: list[str], name: str, value, *, below: float = math.inf) -> None:
     if not _finite(value) or not (0 < value < below):
         bound = "" if below == math.inf else f" below {below:g}"
-        problems.append(_problem(value, Real, f"{name} must be a positive finite number{bound}, not {_shown(value)}"))
+        problems.append(_problem(value, Real,
+                                 f"{name} must be a positive finite number{bound}, not {shown(value, 40)}"))
 
 
 def _choice(problems: list[str], name: str, value, choices: tuple[str, ...]) -> None:
     if not isinstance(value, str) or value not in choices:
-        problems.append(_problem(value, str, f"{name} = {_shown(value)} is not one of {', '.join(choices)}"))
+        problems.append(_problem(value, str, f"{name} = {shown(value, 40)} is not one of {', '.join(choices)}"))
 
 
 def _flag(problems: list[str], name: str, value) -> None:
@@ -131,7 +128,7 @@ class Settings:
 
 def _nonnegative(problems: list[str], name: str, value) -> None:
     if not _finite(value) or not 0 <= value:
-        problems.append(_problem(value, Real, f"{name} must be a finite number >= 0, not {_shown(value)}"))
+        problems.append(_problem(value, Real, f"{name} must be a finite number >= 0, not {shown(value, 40)}"))
 
 
 def check_types(problems: list[str], values) -> None:

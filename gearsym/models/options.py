@@ -14,6 +14,7 @@ from dataclasses import dataclass, fields, replace
 from typing import Any
 
 from gearsym.errors import OptionError
+from gearsym.io.terminal import shown
 
 
 @dataclass(frozen=True)
@@ -155,7 +156,7 @@ def coerce_option(key: str, raw: Any) -> Any:
     spec = _BY_NAME.get(key) if isinstance(key, str) else None
     if spec is None:
         known = ", ".join(sorted(_BY_NAME))
-        raise OptionError(f"{_shown(key)} is not an option (known: {known})")
+        raise OptionError(f"{shown(key)} is not an option (known: {known})")
     if isinstance(raw, str) and raw in spec.choices:
         return raw
     if spec.number is not None and not isinstance(raw, bool):
@@ -171,12 +172,7 @@ def coerce_option(key: str, raw: Any) -> Any:
                         "a positive finite number")
     if spec.number == "int>=1":
         accepted.append(f"a whole number from 1 to {spec.maximum}" if spec.maximum else "a whole number >= 1")
-    raise OptionError(f"'{key}' = {_shown(raw)} is not accepted (accepted: {', '.join(accepted)})")
-
-
-def _shown(value: Any, limit: int = 60) -> str:
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+    raise OptionError(f"'{key}' = {shown(raw)} is not accepted (accepted: {', '.join(accepted)})")
 
 
 def _as_number(raw: Any) -> float | None:
@@ -211,7 +207,7 @@ def option_overrides(options: Any) -> dict[str, Any]:
         raise OptionError(f"options must be a dict of option name to value (or None), not {type(options).__name__}")
     bad = [k for k in options if not isinstance(k, str)]
     if bad:
-        raise OptionError([f"option names are strings, not {_shown(k)}" for k in bad])
+        raise OptionError([f"option names are strings, not {shown(k)}" for k in bad])
     return dict(options)
 
 
@@ -226,14 +222,14 @@ def parse_option_args(items: list[str]) -> dict[str, str]:
     out, problems = {}, []
     for item in items:
         if not isinstance(item, str):
-            problems.append(f"--option {_shown(item)} is not of the form key=value")
+            problems.append(f"--option {shown(item)} is not of the form key=value")
             continue
         key, sep, value = item.partition("=")
         key = key.strip()
         if not sep or not key:
-            problems.append(f"--option {_shown(item)} is not of the form key=value")
+            problems.append(f"--option {shown(item)} is not of the form key=value")
         elif key in out:
-            problems.append(f"--option {_shown(key)} is given more than once")
+            problems.append(f"--option {shown(key)} is given more than once")
         else:
             out[key] = value.strip()
     if problems:
