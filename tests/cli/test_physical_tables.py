@@ -85,7 +85,7 @@ def test_the_rpm_column_is_the_shaft_speed_of_the_member_the_file_names(tmp_path
     rpm_per_omega = f["operating"]["mesh_frequency"] / f["meshes"]["m1"]["teeth_a"] * 60 / (2 * math.pi) / omega_file
     hz_per_omega = f["operating"]["mesh_frequency"] / (2 * math.pi) / omega_file
     out = tmp_path / "m.csv"
-    assert main(["map", "idler_train", "--x", "omega", "0.2", "0.3", "2", "--y", "zeta", "0.06", "0.07", "1",
+    assert main(["map", "idler_train", "--x", "omega", "0.2", "0.3", "2", "--y", "zeta", "0.06", "0.06", "1",
                  "--transient", "2", "--record", "8", "--max-period", "4", "--steps", "64", "--quiet",
                  "--out", str(out), "--units", "physical"]) == 0
     rows, _ = read_table(out)
