@@ -10,14 +10,20 @@ Three paths over the same points, each in its own process, timed by that process
 median reported, because the machine is shared:
 
 * ``main``: the scalar path of the checkout ``REPO`` (default /work/main), the reference of issue 22's
-  targets: one ``settle`` per basin cell, one ``evaluate`` per map point, with that checkout's library;
-* ``scalar``: this checkout's scalar path (``lanes=False``: ``settle``, ``evaluate``);
-* ``lanes``: this checkout's lane path (``settle_lanes``, ``evaluate_lanes``, blocks of ``LANES``).
+  targets: one ``settle`` per basin cell, one ``evaluate`` per map point, with that checkout's library (from
+  before the early stop of the transient: each point runs the whole transient);
+* ``scalar``: this checkout's scalar path (``lanes=False``: ``settle``, ``evaluate``), at its defaults (the
+  transient stopped early once the samples repeat);
+* ``lanes``: this checkout's lane path (``settle_lanes``, ``evaluate_lanes``, on the blocks ``task_blocks`` gives
+  one worker), likewise.
 
 The points: every ``--cells``-th cell, in grid order, of the 200 x 200 basin map of ``neither_shaft`` at
 omega = 0.79 over x_m in [-10, 6], x_m_d in [-6, 6] (docs/charts.md's window), and every ``--cells``-th point
 of the 60 x 20 λ1 map over omega in [0.5, 2.5], zeta in [0.02, 0.2] (README's map), at the default settings.
-Each path's results (labels, reasons, states, λ1) are compared with the others': they must be equal to the bit.
+``scalar`` and ``lanes`` must give the same results to the bit (labels, reasons, states, λ1). Against ``main``
+the labels and periods must be equal, and the reasons but for the early stop's note; the differences of the
+shooting states, the end states and λ1 are measured and printed (:func:`against_main`). ``--paths`` runs a
+subset (``main,lanes`` for the whole grids, ``--cells 1``).
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import statistics
 import subprocess
 import sys
@@ -63,10 +70,10 @@ def worker(repo: str, path: str, stride: int) -> dict:
     basins.settle(at, starts[0])   # warm: imports, the library's first call
     out = {}
     t = time.process_time()
-    if path == "lanes":
-        from gearsym.engine.lanes import LANES
+    if path == "lanes":   # the executor's tasks of one worker
+        from gearsym.analysis.lanes import task_blocks
 
-        outcomes = [o for a in range(0, len(starts), LANES) for o in basins.settle_lanes(at, starts[a:a + LANES])]
+        outcomes = [o for block in task_blocks(starts, 1) for o in basins.settle_lanes(at, block)]
     else:
         outcomes = [basins.settle(at, y0) for y0 in starts]
     out["basins_cpu"] = time.process_time() - t
@@ -75,10 +82,9 @@ def worker(repo: str, path: str, stride: int) -> dict:
     systems = [system.with_params(omega=w, zeta=z) for w, z in grid]
     t = time.process_time()
     if path == "lanes":
-        from gearsym.engine.lanes import LANES
+        from gearsym.analysis.lanes import task_blocks
 
-        values = [v for a in range(0, len(systems), LANES) for v in plane.evaluate_lanes(systems[a:a + LANES],
-                                                                                          settings, ps)]
+        values = [v for block in task_blocks(systems, 1) for v in plane.evaluate_lanes(list(block), settings, ps)]
     else:
         values = [plane.evaluate(s, settings, ps) for s in systems]
     out["map_cpu"] = time.process_time() - t
@@ -113,6 +119,41 @@ def kernel(repeats: int) -> dict:
     return {"kernel: flow / lanes (median)": statistics.median(ratios), "kernel ratios": ratios}
 
 
+STOPPED = re.compile(r" \(transient stopped after \d+ periods: a block repeated\)")
+
+
+def against_main(main: dict, lanes: dict) -> dict:
+    """The lanes' results against ``main``'s: labels and periods equal (asserted), reasons equal but for the early
+    stop's note (asserted); the largest differences of the shooting states, end states and λ1 (measured)."""
+    import math
+
+    stopped, shoot, end = 0, 0.0, 0.0
+    for a, b in zip(main["basins"], lanes["basins"], strict=True):
+        assert a[:2] == b[:2], f"a basin cell's label differs: {a[:3]} against {b[:3]}"
+        assert STOPPED.sub("", b[2]) == a[2], f"a basin cell's reason differs: {a[2]!r} against {b[2]!r}"
+        stopped += b[2] != a[2]
+        if (a[4] is None) != (b[4] is None):
+            raise AssertionError(f"one path shot an orbit, the other did not: {a[:3]}")
+        if a[4] is not None:
+            shoot = max(shoot, max(abs(u - v) for u, v in zip(a[4], b[4])))
+        if all(map(math.isfinite, a[3])):
+            end = max(end, max(abs(u - v) for u, v in zip(a[3], b[3])))
+    lam, same, diff = 0.0, 0, []
+    for (va, la), (vb, lb) in zip(main["map"], lanes["map"], strict=True):
+        assert la == lb, f"a map point's label differs: {la} against {lb}"
+        if va == vb:
+            same += 1
+        elif math.isfinite(va):
+            lam = max(lam, abs(va - vb))
+            diff.append(abs(va - vb))
+    return {"against main: basin cells whose transient stopped early": stopped,
+            "against main: largest shooting-state difference": shoot,
+            "against main: largest end-state difference": end,
+            "against main: map points with the same lambda1 bits": same,
+            "against main: largest lambda1 difference": lam,
+            "against main: lambda1 differences above 1e-10": sum(d > 1e-10 for d in diff)}
+
+
 def _run(repo: str, path: str, stride: int, cache: str) -> dict:
     env = dict(os.environ, GEARSYM_CACHE_DIR=cache)
     done = subprocess.run([sys.executable, __file__, "--worker", repo, path, str(stride)], capture_output=True,
@@ -127,6 +168,7 @@ def main() -> int:
     ap.add_argument("--main", default="/work/main")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--cells", type=int, default=400, help="take every K-th basin cell (and every K/40-th map point)")
+    ap.add_argument("--paths", default="main,scalar,lanes", help="the paths run, of main, scalar and lanes")
     ap.add_argument("--worker", nargs=3)
     args = ap.parse_args()
     if args.worker:
@@ -134,24 +176,32 @@ def main() -> int:
         print(json.dumps(worker(repo, path, int(stride))))
         return 0
     stride = args.cells
+    paths = args.paths.split(",")
+    if "lanes" not in paths or not set(paths) <= {"main", "scalar", "lanes"}:
+        raise SystemExit("--paths: lanes and any of main, scalar")
     kernel_report = kernel(max(args.repeats, 5))
     cache = os.environ.get("GEARSYM_CACHE_DIR", str(Path.home() / ".cache" / "gearsym"))
-    runs = {"main": [], "scalar": [], "lanes": []}
+    runs = {path: [] for path in paths}
     load = [os.getloadavg()]
     for _ in range(args.repeats):
         for path, repo, where in (("main", args.main, cache + "-main"), ("scalar", str(HERE), cache),
                                   ("lanes", str(HERE), cache)):
-            runs[path].append(_run(repo, path, stride, where))
+            if path in runs:
+                runs[path].append(_run(repo, path, stride, where))
     load.append(os.getloadavg())
     first = runs["lanes"][0]
     for path, results in runs.items():
         for r in results:
+            if path == "main":
+                continue
             assert r["basins"] == first["basins"], f"{path}: the basin outcomes differ from the lanes'"
             assert r["map"] == first["map"], f"{path}: the map values differ from the lanes'"
     report = {"cells": first["cells"], "points": first["points"], "load": load, "repeats": args.repeats,
               **kernel_report}
+    if "main" in runs:
+        report |= against_main(runs["main"][0], first)
     for key in ("basins_cpu", "map_cpu"):
-        for base in ("main", "scalar"):
+        for base in [p for p in paths if p != "lanes"]:
             ratios = [b[key] / a[key] for a, b in zip(runs["lanes"], runs[base])]
             report[f"{key}: {base} / lanes"] = statistics.median(ratios)
         for path in runs:

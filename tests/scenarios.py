@@ -419,7 +419,7 @@ def count_points(patch, calls: list[int], *, after: int | None = None, fail: boo
         calls.extend(item[0] for item in items)
         return items
 
-    patch.setattr(plane, "LANES", 1)
+    patch.setattr(plane, "task_blocks", lambda items, workers: [(item,) for item in items])
     patch.setattr(plane, "_point", lambda shared, item: real_point(shared, allowed([item])[0]))
     patch.setattr(plane, "_points", lambda shared, block: real_points(shared, allowed(block)))
 

@@ -20,7 +20,7 @@ Chaotic motion, divergence and each other label (``quasi-periodic``,
 
 The cells run through :class:`~gearsym.engine.executor.Executor` (in chunks
 of cells per task), so several worker processes share the grid. On the C
-backend each task is a block of :data:`~gearsym.engine.lanes.LANES` cells whose
+backend each task is a block of cells (:func:`~gearsym.analysis.lanes.task_blocks`) whose
 transients and samples are integrated in lanes (:func:`settle_lanes`, in the
 same integrator calls as :func:`settle`'s, so the same map); ``lanes=False``
 runs one :func:`settle` per task.
@@ -39,19 +39,16 @@ from gearsym.analysis.lyapunov import start_state
 from gearsym.analysis.plane import Axis
 from gearsym.analysis.progress import progress_bar
 from gearsym.analysis.shooting import ShootingSettings, forcing_period_of, shoot
-from gearsym.analysis.lanes import periods_in_lanes, uses_lanes
-from gearsym.analysis.sweep import SweepSettings, failed_point, periods_per_call, point_of_samples, sweep_point
+from gearsym.analysis.lanes import points_in_lanes, task_blocks, uses_lanes
+from gearsym.analysis.sweep import SweepSettings, sweep_point
 from gearsym.compile.system import System
 from gearsym.engine.arguments import require_system
 from gearsym.engine.executor import Executor
-from gearsym.engine.integrate import flow, period_steps, steps_for
-from gearsym.engine.lanes import LANES
+from gearsym.engine.integrate import flow, steps_for
 from gearsym.engine.settings import Settings, check_fields, check_types
 from gearsym.errors import IntegrationError, Interrupted, ParameterError, SettingsError
 
 MAX_CELLS = 1_000_000
-CHUNK = 100
-"""Forcing periods of the transient per engine call (Ctrl-C is seen between calls)."""
 
 
 @dataclass(frozen=True)
@@ -72,6 +69,11 @@ class BasinSettings:
         A state whose largest entry exceeds this is ``divergent``.
     match_tol : float
         Two cycles are the same attractor when they agree within ``match_tol (1 + max |cycle|)``.
+    stop_early : bool
+        Stop a start's transient once its last ``record`` stroboscopic samples repeat with a period up to the
+        classifier's ``max_period`` to a thousandth of its ``period_tol``
+        (:class:`~gearsym.analysis.transient.EarlyStop`, checked every ``record`` periods or more; then run on to
+        the phase where the whole transient ends); default on. Off: always the whole ``transient``.
     progress : bool
         A progress bar on a terminal.
     """
@@ -82,6 +84,7 @@ class BasinSettings:
     settle: int = 1000
     bound: float = 1e6
     match_tol: float = 1e-5
+    stop_early: bool = True
     progress: bool = False
 
     def __post_init__(self) -> None:
@@ -89,17 +92,17 @@ class BasinSettings:
         check_fields(problems, {f.name: getattr(self, f.name) for f in fields(self)}, {
             "transient": ("whole", 0, 10**8), "record": ("whole", 2, 10**6), "lyapunov_periods": ("whole", 0, 10**8),
             "settle": ("whole", 0, 10**8), "bound": ("positive",), "match_tol": ("positive", 1.0),
-            "progress": ("flag",)})
+            "stop_early": ("flag",), "progress": ("flag",)})
         if isinstance(self.lyapunov_periods, int) and 0 < self.lyapunov_periods < 20:
             problems.append(f"lyapunov_periods = {self.lyapunov_periods}: at least 20, or 0 for none")
         if problems:
             raise SettingsError(problems)
 
-    def sweep(self, *, transient: int | None = None) -> SweepSettings:
-        """The per-start work as the sweep's settings."""
-        return SweepSettings(transient=self.transient if transient is None else transient, record=self.record, lyapunov_periods=self.lyapunov_periods,
+    def sweep(self) -> SweepSettings:
+        """The per-start work as a fixed-start sweep point's settings."""
+        return SweepSettings(transient=self.transient, record=self.record, lyapunov_periods=self.lyapunov_periods,
                              settle=self.settle, bound=self.bound, mesh_quantities=False,
-                             stop_early=False)   # the full transient, as the lanes run it
+                             stop_early=self.stop_early)
 
 
 @dataclass(frozen=True)
@@ -296,25 +299,6 @@ def minimal_period(cycle: np.ndarray, tol: float) -> int:
     return n
 
 
-class _Divergent(Exception):
-    pass
-
-
-def _transient(system: System, y: np.ndarray, periods: int, settings: Settings, bound: float) -> np.ndarray:
-    """The state after ``periods`` forcing periods, in calls of ``CHUNK`` periods, the bound checked after each."""
-    T = forcing_period_of(system)
-    done = 0
-    while done < periods:
-        k = min(CHUNK, periods - done)
-        y = flow(system, y, 0.0, k * T, steps=k * period_steps(system, settings), settings=settings).y
-        done += k
-        size = float(np.max(np.abs(y)))
-        if not size <= bound:
-            raise _Divergent(f"the state reached {size:.3g} after {done} periods of the transient, beyond the "
-                             f"bound {bound:g}")
-    return y
-
-
 def settle(system: System, y0, *, settings: Settings = Settings(), bs: BasinSettings = BasinSettings(),
            cs: ClassifySettings = ClassifySettings()) -> Outcome:
     """Where the start ``y0`` goes: integrate, classify and, if periodic, shoot from the end state.
@@ -327,23 +311,15 @@ def settle(system: System, y0, *, settings: Settings = Settings(), bs: BasinSett
     >>> o.label, o.period, o.stable
     ('period-1', 1, True)
     """
-    y = start_state(system, y0)
-    try:
-        y = _transient(system, y, bs.transient, settings, bs.bound)
-    except _Divergent as why:
-        return Outcome("divergent", 0, str(why), np.full(system.n_state, np.nan))
-    except IntegrationError as err:
-        label = "divergent" if err.status == "diverged" else "failed"
-        return Outcome(label, 0, f"{err.status or 'failed'}: {err}", np.full(system.n_state, np.nan))
-    point = sweep_point(system, y, sweep="fixed", value=math.nan, settings=settings,
-                        ss=bs.sweep(transient=0), cs=cs)
+    point = sweep_point(system, start_state(system, y0), sweep="fixed", value=math.nan, settings=settings,
+                        ss=bs.sweep(), cs=cs)
     return _outcome_of(system, point, settings, bs)
 
 
 def settle_lanes(system: System, starts, *, settings: Settings = Settings(), bs: BasinSettings = BasinSettings(),
                  cs: ClassifySettings = ClassifySettings()) -> list[Outcome]:
     """:func:`settle` of each start, the transients and the recorded samples of all of them run in lanes
-    (:func:`gearsym.analysis.lanes.periods_in_lanes`, the same integrator calls as :func:`settle`'s, so the same
+    (:func:`gearsym.analysis.lanes.points_in_lanes`, the same integrator calls as :func:`settle`'s, so the same
     outcomes), the rest (the motion's label, the shooting) per start.
 
     Examples
@@ -353,30 +329,9 @@ def settle_lanes(system: System, starts, *, settings: Settings = Settings(), bs:
     >>> [o.label for o in settle_lanes(s, [[1.0, 0.0], [0.0, 2.0]], bs=BasinSettings(transient=200, record=4))]
     ['period-1', 'period-1']
     """
-    ys = [start_state(system, y0) for y0 in starts]
-    systems = [system] * len(ys)
-    nan_state = np.full(system.n_state, np.nan)
-    outcomes: list[Outcome | None] = [None] * len(ys)
-    ends = periods_in_lanes(systems, ys, bs.transient, per=CHUNK, settings=settings, bound=bs.bound, keep=False,
-                            what="after {done} periods of the transient")
-    live = []
-    for k, end in enumerate(ends):
-        if isinstance(end, IntegrationError):
-            label = "divergent" if end.status == "diverged" else "failed"
-            outcomes[k] = Outcome(label, 0, f"{end.status or 'failed'}: {end}", nan_state.copy())
-        elif isinstance(end, Exception):
-            outcomes[k] = Outcome("divergent", 0, str(end), nan_state.copy())
-        else:
-            live.append(k)
-    ss = bs.sweep(transient=0)
-    recorded = periods_in_lanes([system] * len(live), [ends[k][0] for k in live], ss.record,
-                                per=periods_per_call(system, settings), settings=settings, bound=ss.bound, keep=True,
-                                what="while recording ({done} periods)")
-    for k, rec in zip(live, recorded):
-        point = (failed_point(system, rec, sweep="fixed", value=math.nan) if isinstance(rec, Exception) else
-                 point_of_samples(system, rec[1], sweep="fixed", value=math.nan, settings=settings, ss=ss, cs=cs))
-        outcomes[k] = _outcome_of(system, point, settings, bs)
-    return outcomes  # type: ignore[return-value]
+    points = points_in_lanes([system] * len(starts), [start_state(system, y0) for y0 in starts], settings=settings,
+                             ss=bs.sweep(), cs=cs)
+    return [_outcome_of(system, point, settings, bs) for point in points]
 
 
 def _outcome_of(system: System, point, settings: Settings, bs: BasinSettings) -> Outcome:
@@ -463,7 +418,7 @@ def basins(system: System, *, grid: Sequence, y0=None, settings: Settings = Sett
     on_cell : callable, optional
         Called with ``(cell number, outcome)`` as each cell arrives, in grid order.
     lanes : bool
-        On the C backend, hand the executor blocks of :data:`~gearsym.engine.lanes.LANES` starts, each block's
+        On the C backend, hand the executor blocks of starts (:func:`~gearsym.analysis.lanes.task_blocks`), each block's
         transients and samples integrated in lanes (:func:`settle_lanes`); ``False``: one start per task
         (:func:`settle`), the scalar path. The two give the same map.
 
@@ -521,8 +476,8 @@ def basins(system: System, *, grid: Sequence, y0=None, settings: Settings = Sett
     try:
         with progress_bar(len(items), enabled=bs.progress, desc="basins", unit="cell") as bar:
             shared = (system, settings, bs, cs, tuple(base), i, j)
-            if lanes and uses_lanes(system):   # blocks of LANES starts per task, each block in lanes
-                blocks = [tuple(items[a:a + LANES]) for a in range(0, len(items), LANES)]
+            if lanes and uses_lanes(system):   # blocks of LANES starts (or a few) per task, in lanes
+                blocks = task_blocks(items, executor.workers)
                 arrived = (pair for block, outcomes in zip(blocks, executor.map(_block, blocks, shared=shared))
                            for pair in zip(outcomes, block))
             else:

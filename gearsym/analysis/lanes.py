@@ -12,15 +12,40 @@ the others.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 
-from gearsym.analysis.sweep import _Divergent
+from gearsym.analysis.classify import ClassifySettings
+from gearsym.analysis.sweep import (RECORDING, SweepPoint, SweepSettings, failed_point, periods_per_call,
+                                    point_of_samples, stopped_early)
+from gearsym.analysis.transient import TRANSIENT, Divergent, EarlyStop, bound_problem
 from gearsym.compile.system import System
-from gearsym.engine.lanes import lane_flows
+from gearsym.engine.lanes import LANES, lane_flows
 from gearsym.engine.settings import Settings
 from gearsym.errors import IntegrationError
+
+
+TASK_BLOCKS = 4
+"""Blocks of :data:`~gearsym.engine.lanes.LANES` points one executor task holds at most. The lanes of a task whose
+transients stop early leave the others to fill whole blocks of the integrator's lockstep."""
+
+
+def task_blocks(items: Sequence, workers: int) -> list[tuple]:
+    """``items`` cut into the executor's tasks for lanes: ``LANES`` times up to :data:`TASK_BLOCKS` each, fewer
+    where the tasks would be under 4 per worker.
+
+    Examples
+    --------
+    >>> [len(b) for b in task_blocks(range(300), 2)]
+    [32, 32, 32, 32, 32, 32, 32, 32, 32, 12]
+    >>> [len(b) for b in task_blocks(range(20), 2)]
+    [8, 8, 4]
+    """
+    blocks = max(1, min(TASK_BLOCKS, len(items) // (LANES * 4 * max(1, workers))))
+    size = LANES * blocks
+    return [tuple(items[a:a + size]) for a in range(0, len(items), size)]
 
 
 def uses_lanes(system: System) -> bool:
@@ -28,43 +53,98 @@ def uses_lanes(system: System) -> bool:
     return getattr(system.library, "kind", None) == "c"
 
 
+def points_in_lanes(systems: Sequence[System], starts: Sequence, *, settings: Settings, ss: SweepSettings,
+                    cs: ClassifySettings) -> list[SweepPoint]:
+    """:func:`~gearsym.analysis.sweep.sweep_point` (fixed start) of each system from its start, their transients
+    and records run in lanes (:func:`periods_in_lanes`: the same integrator calls, so the same points), the rest
+    (the exponent, the settle rule, the label) per point."""
+    per = periods_per_call(systems[0], settings)
+    ends = periods_in_lanes(systems, starts, ss.transient, per=per, settings=settings, bound=ss.bound, keep=False,
+                            what=TRANSIENT, stop=EarlyStop.of(ss.record, cs) if ss.stop_early else None)
+    unrecorded = [k for k, end in enumerate(ends) if not isinstance(end, Exception) and end[1] is None]
+    recorded = dict(zip(unrecorded, periods_in_lanes([systems[k] for k in unrecorded],
+                                                     [ends[k][0] for k in unrecorded], ss.record, per=per,
+                                                     settings=settings, bound=ss.bound, keep=True, what=RECORDING)))
+    points = []
+    for k, (system, end) in enumerate(zip(systems, ends)):
+        got = recorded.get(k, end)
+        points.append(failed_point(system, got, sweep="fixed", value=math.nan) if isinstance(got, Exception) else
+                      stopped_early(point_of_samples(system, got[1], sweep="fixed", value=math.nan,
+                                                     settings=settings, ss=ss, cs=cs), end[2], ss.transient))
+    return points
+
+
 def periods_in_lanes(systems: Sequence[System], starts: Sequence, count: int, *, per: int, settings: Settings,
-                     bound: float, keep: bool, what: str
-                     ) -> list[tuple[np.ndarray, np.ndarray | None] | _Divergent | IntegrationError]:
-    """Each lane's state after ``count`` forcing periods (its own system's period) and, with ``keep``, its state at
-    each period's end, in calls of ``per`` periods from phase 0; or why it stopped: a ``_Divergent`` (the largest
-    entry beyond ``bound`` after a call, said with ``what``, which may name ``{done}``) or the
-    :class:`IntegrationError` of the call."""
-    lanes = len(systems)
+                     bound: float, keep: bool, what: str, stop: EarlyStop | None = None
+                     ) -> list[tuple[np.ndarray, np.ndarray | None, int] | Divergent | IntegrationError]:
+    """Each lane's ``(state, samples, periods run)`` after ``count`` forcing periods (its own system's period), in
+    calls of ``per`` periods from phase 0: with ``keep`` the samples are its state at each period's end, else
+    ``None``. With ``stop`` (not with ``keep``) each lane's transient stops early by that rule, as
+    :func:`~gearsym.analysis.transient.run_transient` stops it, and a stopped lane's samples are its record.
+    Or why the lane stopped: a ``Divergent`` (the largest entry beyond ``bound`` after a call, said with
+    ``what``, which may name ``{done}``: the periods run) or the :class:`IntegrationError` of the call."""
+    if keep and stop is not None:
+        raise ValueError("periods_in_lanes: keep and stop exclude each other")
     ys = [np.array(y, dtype=float) for y in starts]
     samples = [np.empty((count, s.n_state)) if keep else None for s in systems]
-    out: list = [None] * lanes
-    live = list(range(lanes))
-    done = 0
+    windows = [np.empty((0, s.n_state)) for s in systems]
+    out: list = [None] * len(systems)
+    live = list(range(len(systems)))
+    done = checked = 0
     while done < count and live:
         m = min(per, count - done)
         flows = lane_flows([systems[k] for k in live], [ys[k] for k in live],
                            [(0.0, m * systems[k].forcing_period) for k in live], steps=m * settings.steps,
-                           settings=settings, record=keep and m > 1)
+                           settings=settings, record=(keep or stop is not None) and m > 1)
         still = []
         for k, f in zip(live, flows):
             if isinstance(f, IntegrationError):
                 out[k] = f
                 continue
-            if keep:
-                samples[k][done:done + m] = f.samples[settings.steps::settings.steps] if m > 1 else f.y
             ys[k] = f.y
-            size = float(np.max(np.abs(samples[k][done:done + m]))) if keep else float(np.max(np.abs(f.y)))
-            if not size <= bound:
-                out[k] = _Divergent(f"the state reached {size:.3g} {what.format(done=done + m)}, beyond the bound "
-                                    f"{bound:g}")
+            if keep or stop is not None:
+                ends = f.samples[settings.steps::settings.steps] if m > 1 else f.y[None, :]
+                if keep:
+                    samples[k][done:done + m] = ends
+                else:
+                    windows[k] = np.concatenate([windows[k], ends])[-stop.window:]
+            if (why := bound_problem(samples[k][done:done + m] if keep else f.y, bound,
+                                     what.format(done=done + m))) is not None:
+                out[k] = why
                 continue
             still.append(k)
         live = still
         done += m
+        if stop is not None and done < count and stop.due(done, checked):
+            checked = done
+            live = _stop_repeating(live, systems, ys, windows, out, stop, count=count, done=done, per=per,
+                                   settings=settings, bound=bound)
     for k in live:
-        out[k] = (ys[k], samples[k])
+        out[k] = (ys[k], samples[k], done)
     return out
 
 
-__all__ = ["periods_in_lanes", "uses_lanes"]
+def _stop_repeating(live: list[int], systems, ys, windows, out: list, stop: EarlyStop, *, count: int, done: int,
+                    per: int, settings: Settings, bound: float) -> list[int]:
+    """The lanes of ``live`` that go on. Those whose window repeats stop, as
+    :func:`~gearsym.analysis.transient.stop_at` stops a run: their periods more run in lanes (grouped by how many)
+    and their ``(state, record, periods run)`` put in ``out``."""
+    going, stopping = [], {}
+    for k in live:
+        if n := stop.period(windows[k]):
+            stopping.setdefault(stop.extra(count=count, done=done, n=n), []).append(k)
+        else:
+            going.append(k)
+    where = "after {done} more periods of the transient, stopped after " + str(done)
+    for more, group in stopping.items():
+        ends = (periods_in_lanes([systems[k] for k in group], [ys[k] for k in group], more, per=per,
+                                 settings=settings, bound=bound, keep=True, what=where)
+                if more else [(ys[k], None, 0) for k in group])
+        for k, end in zip(group, ends):
+            out[k] = end if isinstance(end, Exception) else (
+                end[0], windows[k] if end[1] is None else np.concatenate([windows[k], end[1]])[-stop.window:],
+                done + more)
+    return going
+
+
+__all__ = ["TASK_BLOCKS", "periods_in_lanes", "points_in_lanes", "task_blocks", "uses_lanes"]

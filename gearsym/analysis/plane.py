@@ -29,7 +29,7 @@ Each point also carries the motion label of :mod:`gearsym.analysis.classify`
 The points are independent tasks of an
 :class:`~gearsym.engine.executor.Executor`, so they run in parallel and give
 the same bits wherever they run; on the C backend a task is a block of
-:data:`~gearsym.engine.lanes.LANES` points whose transients and samples are
+points (:func:`~gearsym.analysis.lanes.task_blocks`) whose transients and samples are
 integrated in lanes (:func:`evaluate_lanes`, the same values as
 :func:`evaluate`'s).
 """
@@ -46,13 +46,12 @@ import numpy as np
 from gearsym.analysis.classify import ClassifySettings
 from gearsym.analysis.gear_quantities import mesh_value
 from gearsym.analysis.shooting import forcing_period_of
-from gearsym.analysis.lanes import periods_in_lanes, uses_lanes
-from gearsym.analysis.sweep import SweepSettings, failed_point, periods_per_call, point_of_samples, sweep_point
+from gearsym.analysis.lanes import points_in_lanes, task_blocks, uses_lanes
+from gearsym.analysis.sweep import SweepSettings, sweep_point
 from gearsym.compile.inputs import real_problem
 from gearsym.compile.system import System
 from gearsym.engine.arguments import require_system
 from gearsym.engine.executor import Executor
-from gearsym.engine.lanes import LANES
 from gearsym.engine.settings import Settings
 from gearsym.errors import ArgumentError, ParameterError, SettingsError
 
@@ -121,6 +120,11 @@ class PlaneSettings:
         Relative tolerance of the period test.
     start : tuple of float or None
         The state every point starts from; default the zero state.
+    stop_early : bool
+        Stop a point's transient once its last ``record`` stroboscopic samples repeat with a period up to
+        ``max_period`` to a thousandth of ``tol`` (:class:`~gearsym.analysis.transient.EarlyStop`, checked every
+        ``record`` periods or more; then run on to the phase where the whole transient ends); default on. Off:
+        always the whole ``transient``. A point that never repeats runs the whole transient either way.
     """
 
     quantity: str = "period"
@@ -129,6 +133,7 @@ class PlaneSettings:
     max_period: int = 16
     tol: float = 1e-6
     start: tuple[float, ...] | None = None
+    stop_early: bool = True
 
     def __post_init__(self) -> None:
         problems = []
@@ -146,6 +151,8 @@ class PlaneSettings:
                             f"not record = {self.record}")
         if isinstance(self.tol, bool) or not isinstance(self.tol, Real) or not (0 < self.tol < 1):
             problems.append(f"tol must be a number in (0, 1), not {self.tol!r}")
+        if not isinstance(self.stop_early, bool):
+            problems.append(f"stop_early must be True or False, not {self.stop_early!r}")
         if self.start is not None:
             try:
                 values = tuple(float(v) for v in self.start)
@@ -264,34 +271,20 @@ def evaluate(system: System, settings: Settings, plane: PlaneSettings) -> tuple[
 
 def evaluate_lanes(systems: list[System], settings: Settings, plane: PlaneSettings) -> list[tuple[float, str]]:
     """:func:`evaluate` of each system (one compiled model, each at its own parameters), the transients and the
-    recorded samples of all of them run in lanes (:func:`gearsym.analysis.lanes.periods_in_lanes`: the same
+    recorded samples of all of them run in lanes (:func:`gearsym.analysis.lanes.points_in_lanes`: the same
     integrator calls as :func:`evaluate`'s, so the same values), the rest (the exponent, the label) per point."""
     for system in systems:
         forcing_period_of(system)
     ss, cs = _sweep_settings(plane)
-    first = systems[0]
-    y0 = np.zeros(first.n_state) if plane.start is None else np.array(plane.start, dtype=float)
-    per = periods_per_call(first, settings)
-    ends = periods_in_lanes(systems, [y0] * len(systems), ss.transient, per=per, settings=settings, bound=ss.bound,
-                            keep=False, what="after {done} periods of the transient")
-    live = [k for k, end in enumerate(ends) if not isinstance(end, Exception)]
-    recorded = dict(zip(live, periods_in_lanes([systems[k] for k in live], [ends[k][0] for k in live], ss.record,
-                                               per=per, settings=settings, bound=ss.bound, keep=True,
-                                               what="while recording ({done} periods)")))
-    out = []
-    for k, system in enumerate(systems):
-        got = recorded.get(k, ends[k])
-        point = (failed_point(system, got, sweep="fixed", value=math.nan) if isinstance(got, Exception) else
-                 point_of_samples(system, got[1], sweep="fixed", value=math.nan, settings=settings, ss=ss, cs=cs))
-        out.append(_value_of(point, plane))
-    return out
+    y0 = np.zeros(systems[0].n_state) if plane.start is None else np.array(plane.start, dtype=float)
+    return [_value_of(point, plane) for point in points_in_lanes(systems, [y0] * len(systems), settings=settings,
+                                                                 ss=ss, cs=cs)]
 
 
 def _sweep_settings(plane: PlaneSettings) -> tuple[SweepSettings, ClassifySettings]:
     ss = SweepSettings(transient=plane.transient, record=plane.record, settle=0,
                        lyapunov_periods=plane.record if plane.quantity == "lambda1" else 0,
-                       mesh_quantities=plane.quantity in MESH_QUANTITIES,
-                       stop_early=False)   # the full transient, as the lanes run it
+                       mesh_quantities=plane.quantity in MESH_QUANTITIES, stop_early=plane.stop_early)
     return ss, ClassifySettings(period_tol=plane.tol, max_period=plane.max_period)
 
 
@@ -380,7 +373,7 @@ def parameter_plane(system: System, x: Axis, y: Axis, *, settings: Settings = Se
         Called with each point as soon as it is done (to write it at once); with
         several workers, in the order they finish, not in grid order.
     lanes : bool
-        On the C backend, hand the executor blocks of :data:`~gearsym.engine.lanes.LANES` points, each block's
+        On the C backend, hand the executor blocks of points (:func:`~gearsym.analysis.lanes.task_blocks`), each block's
         transients and samples integrated in lanes (:func:`evaluate_lanes`); ``False``: one point per task
         (:func:`evaluate`), the scalar path. The two give the same values.
 
@@ -413,8 +406,8 @@ def parameter_plane(system: System, x: Axis, y: Axis, *, settings: Settings = Se
 
     def one(i) -> str:
         return f"point {i[0]} ({where(i)})"
-    if lanes and uses_lanes(system):   # blocks of LANES points per task, each block in lanes
-        blocks = [tuple(items[a:a + LANES]) for a in range(0, len(items), LANES)]
+    if lanes and uses_lanes(system):   # blocks of LANES points (or a few) per task, in lanes
+        blocks = task_blocks(items, executor.workers)
         arrived = (point for _, block in executor.map_unordered(_points, blocks, shared=shared, describe=lambda b: (
             one(b[0]) if len(b) == 1 else f"points {b[0][0]} to {b[-1][0]} ({where(b[0])} to {where(b[-1])})"))
                    for point in block)

@@ -32,11 +32,12 @@ from gearsym.analysis.gear_quantities import motion_quantities
 from gearsym.analysis.lyapunov import block_statistics, initial_vectors, start_state, tangent_run
 from gearsym.analysis.progress import progress_bar
 from gearsym.analysis.shooting import forcing_period_of
+from gearsym.analysis.transient import Divergent, EarlyStop, periods, run_transient
 from gearsym.compile.inputs import real_problem
 from gearsym.compile.system import System
 from gearsym.engine.arguments import require_system
 from gearsym.engine.executor import Executor
-from gearsym.engine.integrate import CHUNK_STEPS, flow, period_steps
+from gearsym.engine.integrate import CHUNK_STEPS, period_steps
 from gearsym.engine.settings import Settings, check_fields, check_types
 from gearsym.engine.simulate import periodic_flow
 from gearsym.errors import (AperiodicForcingError, IntegrationError, Interrupted, ParameterError, SettingsError,
@@ -290,66 +291,32 @@ def periods_per_call(system: System, settings: Settings) -> int:
     return max(1, min(PERIODS_PER_CALL, CHUNK_STEPS // period_steps(system, settings)))
 
 
-def _periods(system: System, y, T: float, count: int, settings: Settings, bound: float, *,
-             keep: bool, what: str, offset: int = 0) -> tuple[np.ndarray, np.ndarray | None]:
-    """The state after ``count`` forcing periods and, if ``keep``, the state at each period's end; the bound
-    checked after each call (``offset``: periods done before, for the message)."""
-    samples = np.empty((count, system.n_state)) if keep else None
-    per = periods_per_call(system, settings)
-    done, spp = 0, period_steps(system, settings)
-    while done < count:
-        m = min(per, count - done)
-        out = flow(system, y, 0.0, m * T, steps=m * spp, settings=settings, record=keep and m > 1)
-        if keep:
-            samples[done:done + m] = out.samples[spp::spp] if m > 1 else out.y
-        y = out.y
-        done += m
-        size = float(np.max(np.abs(samples[done - m:done]))) if keep else float(np.max(np.abs(y)))
-        if size > bound:
-            raise _Divergent(f"the state reached {size:.3g} {what.format(done=done)}, beyond the bound {bound:g}")
-    return y, samples
+def _transient(system, y, count: int, settings: Settings, bound: float, *, ss: SweepSettings,
+               cs: ClassifySettings) -> tuple[np.ndarray, int, np.ndarray | None]:
+    """:func:`~gearsym.analysis.transient.run_transient` of ``count`` periods in calls of :func:`periods_per_call`,
+    stopped early with ``ss.stop_early`` (:class:`~gearsym.analysis.transient.EarlyStop` of ``ss.record``
+    samples): ``(state, periods run, the record of a stopped run or None)``."""
+    return run_transient(system, y, count, per=periods_per_call(system, settings), settings=settings, bound=bound,
+                         stop=EarlyStop.of(ss.record, cs) if ss.stop_early else None)
 
 
-def _run(system: System, y, T: float, periods: int, settings: Settings, bound: float) -> np.ndarray:
-    """The state after ``periods`` forcing periods (see :func:`periods_per_call`), the bound checked after
-    each integrator call."""
-    return _periods(system, y, T, periods, settings, bound, keep=False,
-                    what="after {done} periods of the transient")[0]
+def stopped_early(point: SweepPoint, used: int, count: int) -> SweepPoint:
+    """``point`` with its reason saying that its transient stopped after ``used`` of ``count`` periods."""
+    if used >= count:
+        return point
+    m = point.motion
+    return replace(point, motion=Motion(m.label, m.period, f"{m.reason} (transient stopped after {used} periods: "
+                                                           "a block repeated)"))
 
 
-STOP_MARGIN = 1e-3
-"""An early-stopped transient (``SweepSettings.stop_early``) ends on a block that repeats to this fraction of
-``period_tol``. A repeat of a longer period can come first: a slowly decaying perturbation that turns
-nearly a whole number of times in ``n`` periods repeats every ``n`` long before it repeats every period
-(``|1 - mu^n|`` much below ``|1 - mu|``). The margin leaves the record after the stop repeating with the
-period the full transient would show unless ``|1 - mu^n| < 1e-3 |1 - mu|``."""
+RECORDING = "while recording ({done} periods)"
+"""How the record's bound message says where it was (``{done}``: the periods recorded)."""
 
 
-def _transient(system, y, T: float, count: int, settings: Settings, bound: float, *, ss: SweepSettings,
-               cs: ClassifySettings) -> tuple[np.ndarray, int]:
-    """``(state, periods run)``: :func:`_run` for ``count`` periods, or with ``ss.stop_early`` in blocks of
-    ``ss.record`` periods until a whole block has a period up to ``cs.max_period`` to
-    ``STOP_MARGIN * cs.period_tol`` (:func:`~gearsym.analysis.classify.detect_period`)."""
-    if not ss.stop_early:
-        return _run(system, y, T, count, settings, bound), count
-    done = 0
-    while done < count:
-        m = min(ss.record, count - done)
-        y, samples = _periods(system, y, T, m, settings, bound, keep=True, offset=done,
-                              what="after {done} periods of the transient")
-        done += m
-        if m == ss.record and detect_period(samples, tol=STOP_MARGIN * cs.period_tol, max_period=cs.max_period):
-            break
-    return y, done
-
-
-class _Divergent(Exception):
-    pass
-
-
-def _record(system, y, T, count, settings, bound) -> np.ndarray:
+def _record(system, y, count, settings, bound) -> np.ndarray:
     """The state at the end of each of ``count`` forcing periods (the stroboscopic samples)."""
-    return _periods(system, y, T, count, settings, bound, keep=True, what="while recording ({done} periods)")[1]
+    return periods(system, y, count, per=periods_per_call(system, settings), settings=settings, bound=bound,
+                   keep=True, what=RECORDING)[1]
 
 
 def _exponent_of_orbit(system, y, n, T, settings) -> float:
@@ -396,20 +363,18 @@ def sweep_point(system: System, y0, *, sweep: str, value: float, settings: Setti
     except AperiodicForcingError as err:
         return SweepPoint(sweep, value, Motion("failed", 0, str(err)), empty, nan, nan, T, np.full(n, nan))
     try:
-        y, used = _transient(system, np.array(y0, dtype=float), T, ss.transient, settings, ss.bound, ss=ss, cs=cs)
-        samples = _record(system, y, T, ss.record, settings, ss.bound)
-    except (_Divergent, IntegrationError) as why:
+        y, used, samples = _transient(system, np.array(y0, dtype=float), ss.transient, settings, ss.bound, ss=ss,
+                                      cs=cs)
+        if samples is None:
+            samples = _record(system, y, ss.record, settings, ss.bound)
+    except (Divergent, IntegrationError) as why:
         return failed_point(system, why, sweep=sweep, value=value)
-    point = point_of_samples(system, samples, sweep=sweep, value=value, settings=settings, ss=ss, cs=cs)
-    if used < ss.transient:
-        m = point.motion
-        point = replace(point, motion=Motion(m.label, m.period, f"{m.reason} (transient stopped after {used} "
-                                                                 "periods: a block repeated)"))
-    return point
+    return stopped_early(point_of_samples(system, samples, sweep=sweep, value=value, settings=settings, ss=ss,
+                                          cs=cs), used, ss.transient)
 
 
 def failed_point(system: System, why: Exception, *, sweep: str, value: float) -> SweepPoint:
-    """The point of a run that left the bound (``_Divergent``) or failed (:class:`IntegrationError`)."""
+    """The point of a run that left the bound (``Divergent``) or failed (:class:`IntegrationError`)."""
     n, nan, T = system.n_state, math.nan, system.forcing_period
     empty = np.empty((0, n))
     if isinstance(why, IntegrationError):
@@ -430,8 +395,9 @@ def point_of_samples(system: System, samples: np.ndarray, *, sweep: str, value: 
         while motion.label in SETTLING and extra < ss.settle:
             # neither periodic nor chaotic: integrate on, doubling, until a period shows or settle is spent
             step = min(chunk, ss.settle - extra)
-            y, used = _transient(system, y, T, step, settings, ss.bound, ss=ss, cs=cs)
-            samples = _record(system, y, T, ss.record, settings, ss.bound)
+            y, used, samples = _transient(system, y, step, settings, ss.bound, ss=ss, cs=cs)
+            if samples is None:
+                samples = _record(system, y, ss.record, settings, ss.bound)
             y = samples[-1]
             extra += used
             chunk *= 2
@@ -443,7 +409,7 @@ def point_of_samples(system: System, samples: np.ndarray, *, sweep: str, value: 
         if ss.mesh_quantities and system.mesh_names:
             quantities, over = motion_quantities(system, samples, motion.period, T, settings=settings)
         return SweepPoint(sweep, value, motion, samples, lam, err, T, y, quantities, over)
-    except (_Divergent, IntegrationError) as why:
+    except (Divergent, IntegrationError) as why:
         return failed_point(system, why, sweep=sweep, value=value)
 
 

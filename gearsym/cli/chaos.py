@@ -102,10 +102,7 @@ def add_bifurcation(sub) -> None:
     o.add(p, o.PARAM, o.RANGE, o.PARAM_STEP)
     p.add_argument("--sweep", choices=("up", "down", "both"), default=None,
                    help="sweep direction(s) (default up); the state carries from point to point")
-    o.add(p, o.TRANSIENT_PERIODS, o.RECORD, o.LYAPUNOV_PERIODS, o.SETTLE, o.MAX_PERIOD)
-    p.add_argument("--full-transient", action="store_true",
-                   help="always integrate the whole --transient (and each settle chunk); by default a point's "
-                        "transient stops once a block of --record periods repeats to a thousandth of --period-tol")
+    o.add(p, o.TRANSIENT_PERIODS, o.RECORD, o.LYAPUNOV_PERIODS, o.SETTLE, o.MAX_PERIOD, o.FULL_TRANSIENT)
     v.option(p, "--period-tol", rule=v.fraction, default="1e-6",
              help="relative tolerance of a repeat of the Poincaré points (default 1e-6)")
     p.add_argument("--fixed-start", action="store_true",

@@ -214,7 +214,7 @@ def add_basins(sub) -> None:
              help="a grid axis: N starts of STATE from A to B (give it twice: horizontal, then vertical)")
     v.option(p, "--match-tol", rule=v.positive, default="1e-5",
              help="two periodic attractors are one when their cycles agree within this, relative (default 1e-5)")
-    o.add(p, o.TABLE, o.FORMAT, o.PLOT, o.MAX_POINTS, o.TIME_LIMIT)
+    o.add(p, o.FULL_TRANSIENT, o.TABLE, o.FORMAT, o.PLOT, o.MAX_POINTS, o.TIME_LIMIT)
     o.add_figure(p)
     v.cross(p, o.format_agrees, needs=("out", "format"))
     v.cross(p, _basins_cross, needs=("grid",))
@@ -240,7 +240,7 @@ def run_basins(args) -> int:
     from gearsym.engine.settings import Settings
     from gearsym.errors import Interrupted
 
-    bs = BasinSettings(match_tol=args.match_tol, progress=not args.quiet,
+    bs = BasinSettings(match_tol=args.match_tol, progress=not args.quiet, stop_early=not args.full_transient,
                        **o.given(args, "transient", "record", "settle", "lyapunov_periods"))
     system, model = _open(args, lambda system, model: [
         f"--grid {v._shown(name)} is not a state of {model.name} (states: {', '.join(system.state_names)})"

@@ -310,6 +310,9 @@ SETTLE = Option(("--settle",), "forcing periods, at most, that a start with neit
 LYAPUNOV_PERIODS = Option(("--lyapunov-periods",), "periods of tangent dynamics for a start with no period: 0 "
                           f"(none) or at least {MIN_LYAPUNOV_PERIODS} (default: {_listed('lyapunov_periods')})",
                           lyapunov_periods, metavar="N")
+FULL_TRANSIENT = Option(("--full-transient",), "always integrate the whole --transient (and each settle chunk); by "
+                        "default a point's transient stops once its last --record stroboscopic samples repeat to a "
+                        "thousandth of the period tolerance", action="store_true")
 SUBHARMONICS = Option(("--subharmonics",), "period multiples of the branches switched onto at period doubling: "
                       "powers of two, e.g. 2 or 2,4; '' for none (default: " f"{_listed('subharmonics')})",
                       v.doubling_multiples, metavar="M,...")

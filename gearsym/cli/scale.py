@@ -60,8 +60,8 @@ def add_map(sub) -> None:
                         "regime (the most severe impact regime: 0 no-impact, 1 single-sided, 2 double-sided), "
                         "over the orbit's period, or the recorded window for a motion with no period "
                         "(default period)")
-    o.add(p, o.SET, o.STEPS, o.TRANSIENT_PERIODS, o.RECORD, o.MAX_PERIOD, o.WORKERS, o.SCHEDULER, o.TABLE, o.FORMAT,
-          o.PLOT, o.UNITS, o.RESUME, o.OVERWRITE, o.MAX_POINTS, o.TIME_LIMIT, o.QUIET)
+    o.add(p, o.SET, o.STEPS, o.TRANSIENT_PERIODS, o.RECORD, o.MAX_PERIOD, o.FULL_TRANSIENT, o.WORKERS, o.SCHEDULER,
+          o.TABLE, o.FORMAT, o.PLOT, o.UNITS, o.RESUME, o.OVERWRITE, o.MAX_POINTS, o.TIME_LIMIT, o.QUIET)
     o.add_figure(p)
     v.cross(p, o.format_agrees, needs=("out", "format"))
     v.cross(p, lambda a: v.swept(a, {a.x[0]: "--x", a.y[0]: "--y"}), needs=("set", "x", "y"))
@@ -181,7 +181,8 @@ def _map(args, executor) -> int:
         system.require_meshes(f"{args.quantity.replace('_', ' ')} (a map of a mesh quantity)")
     scales = system.physical_scales() if args.units == "physical" else None   # refused before the work
     settings = Settings(steps=args.steps)
-    plane = PlaneSettings(quantity=args.quantity, max_period=args.max_period, **o.given(args, "transient", "record"))
+    plane = PlaneSettings(quantity=args.quantity, max_period=args.max_period, stop_early=not args.full_transient,
+                          **o.given(args, "transient", "record"))
     columns = _columns(x.param, y.param, args.quantity)
     total = x.count * y.count
     definition = {"model": model.name, "hash": model.model_hash, "options": model.options, "params": system.params,

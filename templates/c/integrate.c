@@ -1091,8 +1091,9 @@ int gs_dp45(GS_INTEGRATOR_PARAMS)
  * (tests/engine/test_lanes.py), and a lane that stops (diverged, sliding, ...) leaves the others to
  * finish. State only, with the glide compiled in (templates/c/unit.c), the runs go in blocks of GS_LW
  * in lockstep (gs_rk4_lockstep: the glide of the whole block, on the model's lane functions, while every
- * lane may glide; the general loop's step for the lanes that need a look, or for each); with Phi, one after
- * the other through gs_rk4. Returns the number of
+ * lane may glide; the general loop's step for the lanes that need a look, or for each); a block of
+ * GS_LANES_ALONE lanes or fewer (a call's last), and every lane with Phi, one after the other through gs_rk4.
+ * Returns the number of
  * lanes that did not end GS_OK, or -GS_BAD_ARGUMENTS when the block itself is malformed (then no lane
  * has run).
  */
@@ -1320,6 +1321,11 @@ static void gs_rk4_lockstep(gs_run **R, int count)
 }
 #endif
 
+/* A block of this many lanes or fewer runs each lane through gs_rk4 alone: the lockstep glide computes all GS_LW
+ * lanes whatever the block holds (the last run given again), about as long as 4 lanes alone (neither_shaft: about
+ * 40 ns a step alone, 17-22 ns a lane-step in a full block) */
+#define GS_LANES_ALONE 3
+
 int gs_rk4_lanes(const gs_model *m, int lanes, const double *t0, const double *t1, int nsteps, double *y,
                  const double *p, int p_stride, double *Phi, double *rec, double *logs, double *elog, int elog_cap,
                  int *side, const double *opt, double *info)
@@ -1337,6 +1343,16 @@ int gs_rk4_lanes(const gs_model *m, int lanes, const double *t0, const double *t
         for (int a = 0; a < lanes; a += GS_LW) {
             gs_run runs[GS_LW], *R[GS_LW];
             const int count = lanes - a < GS_LW ? lanes - a : GS_LW;
+            if (count <= GS_LANES_ALONE) {   /* too few to fill the block: each its own gs_rk4, as below */
+                for (int j = 0; j < count; ++j) {
+                    const size_t L = (size_t)(a + j);
+                    failed += gs_rk4(m, t0[L], t1[L], nsteps, y + L * n, p + L * (size_t)p_stride, NULL,
+                                     rec ? rec + L * ((size_t)nsteps + 1) * n : NULL, NULL,
+                                     elog ? elog + L * (size_t)elog_cap * (3 + n) : NULL, elog_cap, side + L * ns,
+                                     opt, info + L * GS_N_INFO) != GS_OK;
+                }
+                continue;
+            }
             for (int j = 0; j < count; ++j) {
                 const size_t L = (size_t)(a + j);
                 R[j] = &runs[j];

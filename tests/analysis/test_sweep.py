@@ -208,17 +208,18 @@ def test_a_slow_transient_is_integrated_on_until_its_period_shows():
 def test_an_early_stopped_transient_ends_on_the_exact_steady_state():
     """x'' + 2 zeta x' + x = cos(omega t): the steady state at phase 0 is x = A, x' = omega B with
     (1 - omega^2) A + 2 zeta omega B = 1 and (1 - omega^2) B = 2 zeta omega A. From rest a perturbation of
-    size ~1.75 decays by r = exp(-zeta T) = 0.59 per period. The blocks of 32 periods must repeat to
-    STOP_MARGIN * 1e-6 (1 + 1.75) = 2.75e-9: the first moves by ~r, the second (periods 33-64) by about
-    2 * 1.75 r^32 ~ 2e-7, the third by 2 * 1.75 r^64 ~ 1e-14. So the transient stops after 96 periods of the
-    1000, and the state is the steady state to the RK4 error."""
+    size ~1.75 decays by r = exp(-zeta T) = 0.59 per period. The transient runs in calls of 64 periods; after
+    each, its last 32 samples must repeat to STOP_MARGIN * 1e-6 (1 + 1.75) = 2.75e-9: after the first call
+    (periods 33-64) they move by about 2 * 1.75 r^32 ~ 2e-7, after the second (periods 97-128) by about
+    2 * 1.75 r^96 ~ 1e-21. So the transient stops after 128 periods of the 1000, and the state is the steady
+    state to the RK4 error."""
     zeta, omega = 0.1, 1.2
     s = ode("linear_oscillator").with_params(zeta=zeta, omega=omega)
     a, b = np.linalg.solve([[1 - omega**2, 2 * zeta * omega], [-2 * zeta * omega, 1 - omega**2]], [1.0, 0.0])
     exact = np.array([a, omega * b])
     ss = SweepSettings(transient=1000, record=32, lyapunov_periods=0, mesh_quantities=False)
     early = bifurcation_diagram(s, start=omega, stop=omega + 0.01, step=0.01, ss=ss).points[0]
-    assert early.label == "period-1" and "transient stopped after 96 periods" in early.motion.reason
+    assert early.label == "period-1" and "transient stopped after 128 periods" in early.motion.reason
     assert np.max(np.abs(early.samples - exact)) < 1e-7
     full = bifurcation_diagram(s, start=omega, stop=omega + 0.01, step=0.01,
                                ss=SweepSettings(transient=1000, record=32, lyapunov_periods=0, stop_early=False,
@@ -235,11 +236,16 @@ def test_many_periods_per_call_give_the_states_of_one_call_per_period(monkeypatc
     T = s.forcing_period
     assert sweep_module.periods_per_call(s, Settings()) == 64
     y0 = np.array([0.5, 0.0])
-    many = sweep_module._record(s, sweep_module._run(s, y0, T, 150, Settings(), 1e6), T, 70, Settings(), 1e6)
+
+    def whole(s, y0):   # the transient of 150 periods, in calls of periods_per_call
+        return sweep_module._transient(s, y0, 150, Settings(), 1e6, ss=SweepSettings(stop_early=False),
+                                       cs=ClassifySettings())[0]
+
+    many = sweep_module._record(s, whole(s, y0), 70, Settings(), 1e6)
     assert np.max(np.abs(many[2:] - many[:-2])) < 1e-6 and np.max(np.abs(many[1:] - many[:-1])) > 0.1
     monkeypatch.setattr(sweep_module, "PERIODS_PER_CALL", 1)
     assert sweep_module.periods_per_call(s, Settings()) == 1
-    one = sweep_module._record(s, sweep_module._run(s, y0, T, 150, Settings(), 1e6), T, 70, Settings(), 1e6)
+    one = sweep_module._record(s, whole(s, y0), 70, Settings(), 1e6)
     np.testing.assert_allclose(many, one, rtol=0, atol=1e-9)
     # a field that jumps at phase 0 keeps one call per period
     assert sweep_module.periods_per_call(gear("micro_segment"), Settings()) == 1
