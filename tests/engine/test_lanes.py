@@ -54,7 +54,8 @@ def test_each_lane_is_the_scalar_flow_to_the_bit(kind, name, params, variational
     """State only, the lanes run in lockstep (gs_glide_lanes); with Phi, one after the other."""
     system = _system(kind, name, params)
     T, periods = system.forcing_period, 6
-    # state only: a full block of 8 lanes and a short one (the drivetrains, slow to integrate: one short block)
+    # state only: a full block of 8 lanes and a short one of 3, whose lanes run alone (the drivetrains, slow to
+    # integrate: one short block of 5, in lockstep)
     starts = _starts(system, 5 if variational or name in scenarios.DRIVETRAINS else 11)
     lanes = lane_flows([system] * len(starts), starts, [(0.0, periods * T)] * len(starts), steps=periods * STEPS,
                        variational=variational, record=True)
