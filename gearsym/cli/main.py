@@ -45,9 +45,10 @@ class _Parser(argparse.ArgumentParser):
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         self._negative_number_matcher = NEGATIVE
+        self.help_of = self.prog   # whose --help an error points to (the command's, once one is chosen)
 
     def error(self, message: str):
-        raise UsageError(f"{message} (see '{self.prog} --help')")
+        raise UsageError(f"{message} (see '{self.help_of} --help')")
 
     def _print_message(self, message: str, file=None) -> None:
         """``--help`` and ``--version`` text, through :func:`~gearsym.io.terminal.say` like every other line."""
@@ -106,6 +107,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     o.add(parser, o.DEBUG)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
+    if command is not None:   # what argparse leaves over (unrecognized arguments) is the command's
+        parser.help_of = f"gearsym {command}"
     for name in [command] if command is not None else COMMANDS:
         module, function = COMMANDS[name]
         getattr(importlib.import_module(module), function)(sub)

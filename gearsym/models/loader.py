@@ -144,7 +144,11 @@ def train_from_table(data: dict[str, Any], *, source: str = "", options: dict[st
     connected = _check_topology(names_written, raw, drive.inertia if drive else None, load_names,
                                 blocks, problems, unbuilt)
     kin, rpm_ratio = None, None
-    if rpm_of is not None and rpm_of not in names_written:
+    if rpm_of is not None and rpm_of in fixed_members(blocks):
+        problems.add("operating.rpm_of", f"{shown(rpm_of)} is the fixed member of the planetary set "
+                                         f"{shown(fixed_members(blocks)[rpm_of])}: it does not turn, so it has no "
+                                         f"shaft speed (name a member that turns: {', '.join(names_written)})")
+    elif rpm_of is not None and rpm_of not in names_written:
         problems.add("operating.rpm_of", f"{shown(rpm_of)} is not an inertia of this train (the member whose shaft "
                                          f"speed the rpm are of; inertias: {', '.join(names_written)})")
     if connected and not problems:
@@ -192,6 +196,12 @@ def train_from_table(data: dict[str, Any], *, source: str = "", options: dict[st
 def load_train_file(path: str | Path, *, options: dict[str, Any] | None = None) -> Train:
     """Read and validate one model file."""
     return train_from_table(read_model_file(path), source=str(path), options=options)
+
+
+def fixed_members(blocks) -> dict[str, str]:
+    """The fixed members of the planetary sets as the file names them (``ring``, ``stage2_ring``), each with its
+    set's name."""
+    return {f"{b.name + '_' if b.name != 'planetary' else ''}{b.held}": b.name for b in blocks if b.support is None}
 
 
 def _rpm_ratio(member: str | None, names: list[str], meshes, speeds, planetaries, problems: Problems) -> float | None:
@@ -283,8 +293,7 @@ def _check_topology(names, elements, drive, loads, blocks, problems: Problems, u
     for dup in sorted({n for n in every if every.count(n) > 1}):
         problems.add("", f"the name {dup!r} is used by more than one element")
     known = set(names) | set(unbuilt)
-    fixed = {f"{b.name + '_' if b.name != 'planetary' else ''}{b.held}": b.name
-             for b in blocks if b.support is None}
+    fixed = fixed_members(blocks)
     dangling = False
 
     def missing(where, ref):

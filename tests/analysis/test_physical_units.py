@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
 import tomllib
@@ -139,6 +140,9 @@ def _with_operating(name: str, **extra) -> str:
 @pytest.mark.parametrize("name, extra, message", [
     ("idler_train", {"rpm_of": "shaft9"}, "operating.rpm_of: 'shaft9' is not an inertia of this train"),
     ("idler_train", {"rpm_of": 3}, "operating.rpm_of: must be a string"),
+    ("planetary", {"rpm_of": "ring"}, "operating.rpm_of: 'ring' is the fixed member of the planetary set "
+                                      "'planetary': it does not turn, so it has no shaft speed "
+                                      "(name a member that turns: sun, carrier, p1, p2, p3, p4)"),
     ("kahraman_sdof", {"rpm_of": "g1"}, "operating.rpm_of: the speed of 'g1' follows from the mesh frequency "
                                         "through the teeth of the first mesh 'm': give its teeth_a or teeth_b"),
 ])
@@ -148,7 +152,7 @@ def test_a_bad_rpm_member_is_one_line_and_exit_2(tmp_path, capsys, name, extra, 
     from gearsym.models.loader import train_from_table
 
     text = _with_operating(name, **extra)
-    with pytest.raises(ModelFileError, match=message):
+    with pytest.raises(ModelFileError, match=re.escape(message)):
         train_from_table(tomllib.loads(text))
     path = tmp_path / "model.toml"
     path.write_text(text, encoding="utf-8")

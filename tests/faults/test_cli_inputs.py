@@ -96,6 +96,9 @@ FAULTS = {
     "subharmonics-gap": ([*RES, "--subharmonics", "4"], 2, 1, ["4 needs 2 as well"]),
     "subharmonics-one": ([*RES, "--subharmonics", "1"], 2, 1, ["'1' is not a power of two"]),
     "multiple-zero": ([*PER, "--multiple", "0"], 2, 1, ["--multiple must be a whole number in [1, 1024], not '0'"]),
+    # an option no command has: the pointer names the command's own help
+    "unknown-option": ([*PER, "--bogus"], 2, 1, ["unrecognized arguments: --bogus (see 'gearsym periodic --help')"]),
+    "unknown-command": (["periodc"], 2, 1, ["invalid choice: 'periodc'", "(see 'gearsym --help')"]),
     "multiple-negative": ([*PER, "--multiple", "-2"], 2, 1, ["not '-2'"]),
     "multiple-fraction": ([*PER, "--multiple", "1.5"], 2, 1, ["--multiple must be a whole number"]),
     # step counts
