@@ -43,11 +43,13 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 
 from gearsym.analysis.basins import BasinSettings, settle
+from gearsym.analysis.chart_raster import regions_of
 from gearsym.analysis.chart_regimes import outcome_regimes, probe_cells, probe_note, regime_text
+from gearsym.analysis.chart_seeds import Seed, corrected_x, duplicate, on_locus, seeds_of, trace
 from gearsym.analysis.classify import ClassifySettings
 from gearsym.analysis.lyapunov import start_state
-from gearsym.analysis.continuation import ContinuationSettings, resonance_curve
-from gearsym.analysis.loci import KINDS, LocusPoint, LocusSettings, continue_locus, locus_point
+from gearsym.analysis.continuation import ContinuationSettings
+from gearsym.analysis.loci import KINDS, LocusPoint, LocusSettings
 from gearsym.analysis.plane import Axis, check_plane
 from gearsym.compile.system import System
 from gearsym.engine.arguments import require_system
@@ -141,23 +143,6 @@ class ChartSettings:
 
     def as_dict(self) -> dict:
         return {f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v) for f in fields(self)}
-
-
-@dataclass(frozen=True)
-class Seed:
-    """A bifurcation (or grazing) point of a seeding resonance curve and what became of it (``note``).
-
-    ``surface`` is the switching surface a grazing seed touches (empty for the other kinds).
-    """
-
-    kind: str
-    multiple: int
-    x: float
-    y: float
-    state: np.ndarray = field(repr=False)
-    locus: int | None = None
-    note: str = ""
-    surface: str = ""
 
 
 @dataclass(frozen=True)
@@ -321,149 +306,6 @@ def seed_values(lo: float, hi: float, count: int) -> list[float]:
     return [lo + (hi - lo) * (k + 0.5) / count for k in range(count)]
 
 
-def _shows(kind: str, multipliers: np.ndarray, tol: float) -> bool:
-    mu = np.asarray(multipliers)
-    if kind == "fold":
-        return bool(np.min(np.abs(mu - 1)) < tol)
-    if kind == "period-doubling":
-        return bool(np.min(np.abs(mu + 1)) < tol)
-    pair = [z for z in mu if abs(z.imag) > 1e-8]
-    return bool(pair) and min(abs(abs(z) - 1) for z in pair) < max(10 * tol, 0.05)
-
-
-def _seeds_of(system: System, xname: str, lo: float, hi: float, yname: str, yv: float, kinds, cs: ChartSettings,
-              settings: Settings) -> list[Seed]:
-    at = system.with_params(**{yname: yv})
-    cont = ContinuationSettings(subharmonics=cs.subharmonics, grazing="grazing" in kinds)
-    try:
-        branches = resonance_curve(at, param=xname, start=lo, stop=hi, settings=settings, cont=cont)
-    except Interrupted:
-        raise
-    except GearsymError as err:
-        return [Seed("none", 1, math.nan, yv, np.empty(0), None, f"the resonance curve failed: {err}")]
-    seeds = []
-    for br in branches:
-        for p in br.points:
-            if p.label in kinds and _shows(p.label, p.multipliers, cs.multiplier_tol):
-                seeds.append(Seed(p.label, br.multiple, p.value, yv, p.state))
-            elif p.label.startswith("grazing ") and "grazing" in kinds:   # "grazing <surface>"
-                seeds.append(Seed("grazing", br.multiple, p.value, yv, p.state, surface=p.label.split(" ", 1)[1]))
-    return seeds
-
-
-def _corrected(system: System, kind: str, multiple: int, names: tuple[str, str], start: tuple[float, float],
-               state, settings: Settings, surface: str = "") -> float | None:
-    """The ``x`` of the locus point corrected from ``start`` at its ``y``, or ``None`` when the correction fails."""
-    try:
-        P = locus_point(system, kind=kind, x=names[0], y=names[1], start=start, state=state, multiple=multiple,
-                        settings=settings, surface=surface or None)
-    except Interrupted:
-        raise
-    except GearsymError:
-        return None
-    return float(P.x)
-
-
-def _corrected_x(system: System, seed: Seed, names: tuple[str, str], settings: Settings) -> float:
-    """The seed's ``x`` corrected onto its own locus at its ``y`` (a resonance curve locates a bifurcation
-    less tightly than the locus equations do); the seed's own ``x`` when the correction fails."""
-    x = _corrected(system, seed.kind, seed.multiple, names, (seed.x, seed.y), seed.state, settings, seed.surface)
-    return x if x is not None and abs(x - seed.x) <= 0.01 * (1 + abs(seed.x)) else seed.x
-
-
-def _on(system: System, L: ChartLocus, names: tuple[str, str], seed: Seed, settings: Settings, tol: float,
-        seed_x: float | None = None) -> bool:
-    """Whether ``seed`` lies on ``L``: the locus read at the seed's ``y``, each crossing corrected onto it and
-    compared with ``seed_x`` (the seed corrected onto its own locus; ``seed.x`` if not given)."""
-    if L.kind != seed.kind or L.multiple != seed.multiple or L.surface != seed.surface:
-        return False
-    sx = seed.x if seed_x is None else seed_x
-    for a, b in zip(L.points, L.points[1:]):
-        if (a.y - seed.y) * (b.y - seed.y) > 0 or a.y == b.y:
-            continue
-        w = (seed.y - a.y) / (b.y - a.y)
-        guess = a.x + w * (b.x - a.x)
-        if abs(guess - sx) > 0.05 * (1 + abs(sx)):
-            continue
-        x = _corrected(system, L.kind, L.multiple, names, (guess, seed.y), a.state + w * (b.state - a.state),
-                       settings, L.surface)
-        if x is not None and abs(x - sx) <= tol * (1 + abs(sx)):
-            return True
-    return False
-
-
-def _duplicate(system: System, traced: Sequence[ChartLocus], seed: Seed, points: Sequence[LocusPoint],
-               names: tuple[str, str], settings: Settings, tol: float) -> ChartLocus | None:
-    """The traced locus that a newly continued one runs along, if any: its middle point (an exact locus
-    point, so no seed correction is needed) is tested against each traced locus of its kind and period."""
-    if len(points) < 3:
-        return None
-    mid = points[len(points) // 2]
-    probe = Seed(seed.kind, seed.multiple, float(mid.x), float(mid.y), mid.state, surface=seed.surface)
-    return next((L for L in traced if _on(system, L, names, probe, settings, tol)), None)
-
-
-def _trace(system: System, seed: Seed, xname: str, yname: str, box, settings: Settings,
-           ls: LocusSettings) -> tuple[list[LocusPoint], tuple[str, str]]:
-    kwargs = dict(kind=seed.kind, x=xname, y=yname, start=(seed.x, seed.y), state=seed.state, multiple=seed.multiple,
-                  bounds=box, settings=settings, locus=ls, surface=seed.surface or None)
-    down = continue_locus(system, direction=-1.0, **kwargs)
-    up = continue_locus(system, direction=1.0, **kwargs)
-    return down.points[::-1] + up.points[1:], (str(down.end), str(up.end))
-
-
-def _walls(loci: Sequence[ChartLocus], box, resolution: int) -> np.ndarray:
-    """The raster cells that a locus passes through (every segment sampled at a quarter cell)."""
-    (x0, x1), (y0, y1) = box
-    wall = np.zeros((resolution, resolution), dtype=bool)
-    for L in loci:
-        xy = L.xy
-        if len(xy) == 0:
-            continue
-        u = (xy[:, 0] - x0) / (x1 - x0) * resolution
-        v = (xy[:, 1] - y0) / (y1 - y0) * resolution
-        pts = [np.array([[u[0], v[0]]])]
-        for k in range(len(u) - 1):
-            n = max(2, int(math.ceil(4 * max(abs(u[k + 1] - u[k]), abs(v[k + 1] - v[k])))) + 1)
-            s = np.linspace(0.0, 1.0, n)
-            pts.append(np.column_stack([u[k] + s * (u[k + 1] - u[k]), v[k] + s * (v[k + 1] - v[k])]))
-        P = np.vstack(pts)
-        ix = np.clip(np.floor(P[:, 0]).astype(int), 0, resolution - 1)
-        iy = np.clip(np.floor(P[:, 1]).astype(int), 0, resolution - 1)
-        inside = (P[:, 0] >= 0) & (P[:, 0] <= resolution) & (P[:, 1] >= 0) & (P[:, 1] <= resolution)
-        wall[iy[inside], ix[inside]] = True
-    return wall
-
-
-def regions_of(loci: Sequence[ChartLocus], box, *, resolution: int, min_region: float):
-    """``(region_map, samples)``: the region id of each raster cell and each region's ``(x, y, cells)``.
-
-    Regions are numbered by size, largest first; cells of walls and of
-    regions below ``min_region`` of the box are ``-1``.
-    """
-    from scipy import ndimage
-
-    (x0, x1), (y0, y1) = box
-    wall = _walls(loci, box, resolution)
-    labels, count = ndimage.label(~wall)
-    sizes = np.bincount(labels.ravel(), minlength=count + 1)
-    keep = [k for k in range(1, count + 1) if sizes[k] >= min_region * resolution * resolution]
-    keep.sort(key=lambda k: -sizes[k])
-    out = np.full(labels.shape, -1, dtype=int)
-    samples = []
-    boxes = ndimage.find_objects(labels)
-    for rid, k in enumerate(keep):
-        sy, sx = boxes[k - 1]
-        mask = labels[sy, sx] == k   # the region's bounding box only: cheap for many small regions
-        out[sy, sx][mask] = rid
-        depth = ndimage.distance_transform_edt(np.pad(mask, 1))[1:-1, 1:-1]
-        jy, jx = np.unravel_index(int(np.argmax(depth)), depth.shape)
-        iy, ix = jy + sy.start, jx + sx.start
-        samples.append((x0 + (ix + 0.5) * (x1 - x0) / resolution, y0 + (iy + 0.5) * (y1 - y0) / resolution,
-                        int(sizes[k])))
-    return out, samples
-
-
 def _region_task(shared: tuple, item: tuple):
     system, xname, yname, y0, settings, bs, cs, regimes = shared
     xv, yv = item
@@ -574,7 +416,7 @@ def stability_chart(system: System, *, x: tuple[str, float, float], y: tuple[str
 
     try:
         for yv in seed_values(ylo, yhi, chart.seeds):
-            found = _seeds_of(system, xname, xlo, xhi, yname, yv, kinds, chart, settings)
+            found = seeds_of(system, xname, xlo, xhi, yname, yv, kinds, chart, settings)
             say(f"resonance curve at {yname} = {yv:.6g}: {len(found)} seed(s) "
                 + ", ".join(f"{_seed_name(s)} ({s.multiple}T) at {s.x:.6g}" for s in found if s.kind != "none"))
             touched: list[tuple[Seed, int]] = []   # this curve's grazing seeds traced and their locus
@@ -589,22 +431,22 @@ def stability_chart(system: System, *, x: tuple[str, float, float], y: tuple[str
                                                                  "touching several surfaces at once: not traced again"))
                     continue
                 same = [L for L in traced if (L.kind, L.multiple, L.surface) == (seed.kind, seed.multiple, seed.surface)]
-                sx = _corrected_x(system, seed, (xname, yname), settings) if same else seed.x
-                on = next((L for L in same if _on(system, L, (xname, yname), seed, settings, chart.same_tol, sx)),
+                sx = corrected_x(system, seed, (xname, yname), settings) if same else seed.x
+                on = next((L for L in same if on_locus(system, L, (xname, yname), seed, settings, chart.same_tol, sx)),
                           None)
                 if on is not None:
                     seeds.append(replace(seed, locus=on.id, note=f"on locus {on.id}, already traced"))
                     touched.append((seed, on.id))
                     continue
                 try:
-                    points, ends = _trace(system, seed, xname, yname, box, settings, locus)
+                    points, ends = trace(system, seed, xname, yname, box, settings, locus)
                 except Interrupted:
                     raise
                 except GearsymError as err:
                     seeds.append(replace(seed, note=f"not continued: {err}"))
                     say(f"  {_seed_name(seed)} ({seed.multiple}T) at {xname} = {seed.x:.6g}: not continued ({err})")
                     continue
-                same_as = _duplicate(system, traced, seed, points, (xname, yname), settings, chart.same_tol)
+                same_as = duplicate(system, traced, seed, points, (xname, yname), settings, chart.same_tol)
                 if same_as is not None:   # the continuation from this seed ran onto a locus already traced
                     seeds.append(replace(seed, locus=same_as.id, note=f"continued onto locus {same_as.id}, already "
                                                                        "traced"))

@@ -186,30 +186,30 @@ def test_a_seed_located_loosely_by_its_resonance_curve_is_still_found_on_its_loc
     onto its own locus before it is compared, so the same locus is not traced twice."""
     from dataclasses import replace
 
-    from gearsym.analysis import chart as chart_module
+    from gearsym.analysis import chart_seeds
     from gearsym.engine.settings import Settings
 
     system, chart = duffing_chart
     (L,) = chart.loci
     seed = next(s for s in chart.seeds if s.note == "on locus 0, already traced")
     loose = replace(seed, x=seed.x + 1e-3)   # 1e-3 off: far beyond same_tol = 1e-5
-    names, settings, tol = ("omega", "F"), Settings(), chart_module.ChartSettings().same_tol
-    assert not chart_module._on(system, L, names, loose, settings, tol)
-    corrected = chart_module._corrected_x(system, loose, names, settings)
+    names, settings, tol = ("omega", "F"), Settings(), ChartSettings().same_tol
+    assert not chart_seeds.on_locus(system, L, names, loose, settings, tol)
+    corrected = chart_seeds.corrected_x(system, loose, names, settings)
     assert corrected == pytest.approx(seed.x, abs=1e-6)
-    assert chart_module._on(system, L, names, loose, settings, tol, corrected)
+    assert chart_seeds.on_locus(system, L, names, loose, settings, tol, corrected)
 
 
 def test_a_continuation_that_runs_onto_a_traced_locus_is_not_kept_twice(duffing_chart):
-    from gearsym.analysis import chart as chart_module
+    from gearsym.analysis import chart_seeds
     from gearsym.engine.settings import Settings
 
     system, chart = duffing_chart
     (L,) = chart.loci
     seed = chart.seeds[0]
-    names, tol = ("omega", "F"), chart_module.ChartSettings().same_tol
+    names, tol = ("omega", "F"), ChartSettings().same_tol
     # the same points continued again: found to be locus 0
-    assert chart_module._duplicate(system, [L], seed, L.points, names, Settings(), tol) is L
+    assert chart_seeds.duplicate(system, [L], seed, L.points, names, Settings(), tol) is L
     # the same kind on another curve of the plane: kept
-    shifted = [chart_module.LocusPoint(p.x + 0.2, p.y, p.state, p.multipliers) for p in L.points]
-    assert chart_module._duplicate(system, [L], seed, shifted, names, Settings(), tol) is None
+    shifted = [LocusPoint(p.x + 0.2, p.y, p.state, p.multipliers) for p in L.points]
+    assert chart_seeds.duplicate(system, [L], seed, shifted, names, Settings(), tol) is None

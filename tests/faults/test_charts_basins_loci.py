@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 import gearsym.analysis.basins as basins_module
-import gearsym.analysis.chart as chart_module
+import gearsym.analysis.chart_seeds as seeds_module
 from gearsym.analysis.basins import BasinSettings, basins, minimal_period, settle
-from gearsym.analysis.chart import ChartSettings, stability_chart
+from gearsym.analysis.chart import Chart, ChartSettings, stability_chart
 from gearsym.analysis.loci import continue_locus, locus_point
 from gearsym.analysis.shooting import shoot
 from gearsym.cli.main import main
@@ -74,14 +74,14 @@ def test_the_chart_start_is_checked_before_any_curve(monkeypatch):
     def no_curve(*args, **kwargs):   # pragma: no cover - the failure this test guards against
         raise AssertionError("a resonance curve ran before y0 was checked")
 
-    monkeypatch.setattr(chart_module, "resonance_curve", no_curve)
+    monkeypatch.setattr(seeds_module, "resonance_curve", no_curve)
     with pytest.raises(ParameterError, match=r"y0: the start state must be 2 finite numbers"):
         stability_chart(ode("duffing"), x=("omega", 0.8, 2.2), y=("F", 0.2, 0.4), y0=[1.0, 2.0, 3.0], chart=SMALL)
 
 
 def test_a_chart_takes_a_list_box_and_a_kinds_string(monkeypatch):
     calls = []
-    monkeypatch.setattr(chart_module, "resonance_curve", lambda *a, **k: calls.append(k) or [])
+    monkeypatch.setattr(seeds_module, "resonance_curve", lambda *a, **k: calls.append(k) or [])
     c = stability_chart(ode("duffing"), x=["omega", 0.8, 2.2], y=("F", np.float64(0.2), 0.4), loci="fold,pd",
                         chart=SMALL)
     assert c.x == ("omega", 0.8, 2.2) and c.y == ("F", 0.2, 0.4) and len(calls) == 1 and c.complete
@@ -91,17 +91,17 @@ def test_an_interrupted_seeding_curve_gives_the_partial_chart(monkeypatch):
     def interrupted(*args, **kwargs):
         raise Interrupted("interrupted: 3 points traced", partial=[])   # resonance_curve's own partial: branches
 
-    monkeypatch.setattr(chart_module, "resonance_curve", interrupted)
+    monkeypatch.setattr(seeds_module, "resonance_curve", interrupted)
     with pytest.raises(Interrupted) as err:
         stability_chart(ode("duffing"), x=("omega", 0.8, 2.2), y=("F", 0.2, 0.4), chart=SMALL)
-    assert isinstance(err.value.partial, chart_module.Chart) and not err.value.partial.complete
+    assert isinstance(err.value.partial, Chart) and not err.value.partial.complete
 
 
 def test_an_interrupted_chart_command_saves_the_partial_table(monkeypatch, tmp_path, capsys):
     def interrupted(*args, **kwargs):
         raise Interrupted("interrupted: 3 points traced", partial=[])
 
-    monkeypatch.setattr(chart_module, "resonance_curve", interrupted)
+    monkeypatch.setattr(seeds_module, "resonance_curve", interrupted)
     out = tmp_path / "c.csv"
     code = main(["chart", str(ODE / "duffing.toml"), "--x", "omega", "0.8", "2.2", "--y", "F", "0.2", "0.4",
                  "--seeds", "1", "--resolution", "8", "--quiet", "--out", str(out)])
