@@ -65,7 +65,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "map": ("gearsym.cli.scale", "add_map"),
     "demo": ("gearsym.cli.commands", "add_demo"),
     "doc": ("gearsym.cli.commands", "add_doc"),
-    "bifurcation": ("gearsym.cli.chaos", "add_bifurcation"),
+    "bifurcation": ("gearsym.cli.bifurcation", "add_bifurcation"),
     "poincare": ("gearsym.cli.chaos", "add_poincare"),
     "lyapunov": ("gearsym.cli.chaos", "add_lyapunov"),
     "timeseries": ("gearsym.cli.chaos", "add_timeseries"),
