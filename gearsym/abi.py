@@ -39,7 +39,7 @@ import json
 from dataclasses import dataclass
 from enum import IntEnum
 
-ABI_VERSION: int = 9
+ABI_VERSION: int = 10
 """The ABI version this gearsym expects from a model table and its integrators."""
 
 
@@ -166,7 +166,8 @@ INTEGRATOR_ARGS: tuple[Arg, ...] = (
     _a("y", "double *", "n_state: the start state in, the end state out"),
     _a("p", "const double *", "n_param + n_derived: the parameters, prepared"),
     _a("Phi", "double *", "n_state x n_state row-major: Phi(t0) in, Phi(t1) out; NULL: no variational equations"),
-    _a("rec", "double *", "(nsteps + 1) x n_state: the state at the grid points; NULL: none"),
+    _a("rec", "double *", "(nsteps / e + 1) x n_state, e = opt[GS_OPT_RECORD_EVERY] (1 unless set): the state at "
+                          "every e-th grid point; NULL: none"),
     _a("logs", "double *", "(nsteps / opt[GS_OPT_RENORM]) x n_state: the renormalisation logs; NULL: none"),
     _a("elog", "double *", "elog_cap x (3 + n_state): one row (time, surface, new side, state) per crossing"),
     _a("elog_cap", "int", "rows of elog"),
@@ -186,7 +187,7 @@ LANE_ARGS: tuple[Arg, ...] = (
     _a("p", "const double *", "lanes x p_stride: each lane's parameters, prepared"),
     _a("p_stride", "int", "doubles from one lane's p to the next (0: every lane reads the same p)"),
     _a("Phi", "double *", "lanes x n_state x n_state: as gs_rk4's, per lane; NULL: no variational equations"),
-    _a("rec", "double *", "lanes x (nsteps + 1) x n_state; NULL: none"),
+    _a("rec", "double *", "lanes x (nsteps / e + 1) x n_state, e as gs_rk4's; NULL: none"),
     _a("logs", "double *", "lanes x (nsteps / opt[GS_OPT_RENORM]) x n_state; NULL: none"),
     _a("elog", "double *", "lanes x elog_cap x (3 + n_state); NULL: none"),
     _a("elog_cap", "int", "rows of elog per lane"),
@@ -218,6 +219,7 @@ OPT_SLOTS: tuple[Slot, ...] = (
     Slot("GRAZING", "a crossing with |n.F| < this |n| |F| is counted as grazing"),
     Slot("PLAIN", "1: every step through the general loop (no glide), for tests"),
     Slot("RENORM", "grid steps per renormalisation of Phi; 0: none"),
+    Slot("RECORD_EVERY", "grid steps between two recorded points (a divisor of nsteps); 0 or 1: every point"),
 )
 """The run settings in ``opt[]``, in order."""
 

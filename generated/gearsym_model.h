@@ -1,6 +1,6 @@
 /* The C ABI between a generated gearsym model and the integrators.
  *
- * Generated from gearsym/abi.py (ABI version 9); do not edit. Every build
+ * Generated from gearsym/abi.py (ABI version 10); do not edit. Every build
  * renders it afresh from that definition; `gearsym generate` writes the copy
  * committed as generated/gearsym_model.h, which `gearsym generate --check`
  * keeps current.
@@ -27,8 +27,8 @@
 #ifndef GEARSYM_MODEL_H
 #define GEARSYM_MODEL_H
 
-#define GS_ABI_VERSION 9
-#define GS_ABI_FINGERPRINT "9:4921b08457bf323e697d46b78d70d7941b875a0aa6493d215fb05b3a888c03dc"
+#define GS_ABI_VERSION 10
+#define GS_ABI_FINGERPRINT "10:1c81999b70330f09d1f73cab8d4795fde59cdc86fb95183590bfb625131459bd"
 
 /* how an integration ends: the integrators' return codes */
 #define GS_OK 0  /* ok */
@@ -49,7 +49,8 @@
 #define GS_OPT_GRAZING 5  /* a crossing with |n.F| < this |n| |F| is counted as grazing */
 #define GS_OPT_PLAIN 6  /* 1: every step through the general loop (no glide), for tests */
 #define GS_OPT_RENORM 7  /* grid steps per renormalisation of Phi; 0: none */
-#define GS_N_OPT 8
+#define GS_OPT_RECORD_EVERY 8  /* grid steps between two recorded points (a divisor of nsteps); 0 or 1: every point */
+#define GS_N_OPT 9
 
 /* info[]: what happened */
 #define GS_INFO_STATUS 0  /* the status returned */
@@ -122,7 +123,7 @@ typedef struct gs_model {
 /*   double *y: n_state: the start state in, the end state out */
 /*   const double *p: n_param + n_derived: the parameters, prepared */
 /*   double *Phi: n_state x n_state row-major: Phi(t0) in, Phi(t1) out; NULL: no variational equations */
-/*   double *rec: (nsteps + 1) x n_state: the state at the grid points; NULL: none */
+/*   double *rec: (nsteps / e + 1) x n_state, e = opt[GS_OPT_RECORD_EVERY] (1 unless set): the state at every e-th grid point; NULL: none */
 /*   double *logs: (nsteps / opt[GS_OPT_RENORM]) x n_state: the renormalisation logs; NULL: none */
 /*   double *elog: elog_cap x (3 + n_state): one row (time, surface, new side, state) per crossing */
 /*   int elog_cap: rows of elog */
@@ -141,7 +142,7 @@ typedef struct gs_model {
 /*   const double *p: lanes x p_stride: each lane's parameters, prepared */
 /*   int p_stride: doubles from one lane's p to the next (0: every lane reads the same p) */
 /*   double *Phi: lanes x n_state x n_state: as gs_rk4's, per lane; NULL: no variational equations */
-/*   double *rec: lanes x (nsteps + 1) x n_state; NULL: none */
+/*   double *rec: lanes x (nsteps / e + 1) x n_state, e as gs_rk4's; NULL: none */
 /*   double *logs: lanes x (nsteps / opt[GS_OPT_RENORM]) x n_state; NULL: none */
 /*   double *elog: lanes x elog_cap x (3 + n_state); NULL: none */
 /*   int elog_cap: rows of elog per lane */

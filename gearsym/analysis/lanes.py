@@ -95,7 +95,7 @@ def periods_in_lanes(systems: Sequence[System], starts: Sequence, count: int, *,
         m = min(per, count - done)
         flows = lane_flows([systems[k] for k in live], [ys[k] for k in live],
                            [(0.0, m * systems[k].forcing_period) for k in live], steps=m * settings.steps,
-                           settings=settings, record=(keep or stop is not None) and m > 1)
+                           settings=settings, record=keep or stop is not None, record_every=settings.steps)
         still = []
         for k, f in zip(live, flows):
             if isinstance(f, IntegrationError):
@@ -103,7 +103,7 @@ def periods_in_lanes(systems: Sequence[System], starts: Sequence, count: int, *,
                 continue
             ys[k] = f.y
             if keep or stop is not None:
-                ends = f.samples[settings.steps::settings.steps] if m > 1 else f.y[None, :]
+                ends = f.samples[1:]
                 if keep:
                     samples[k][done:done + m] = ends
                 else:

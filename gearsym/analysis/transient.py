@@ -112,10 +112,10 @@ def periods(system: System, y, count: int, *, per: int, settings: Settings, boun
     done = 0
     while done < count:
         m = min(per, count - done)
-        out = flow(system, y, 0.0, m * T, steps=m * spp, settings=settings, record=keep and m > 1)
+        out = flow(system, y, 0.0, m * T, steps=m * spp, settings=settings, record=keep, record_every=spp)
         y = out.y
         if keep:
-            samples[done:done + m] = out.samples[spp::spp] if m > 1 else y
+            samples[done:done + m] = out.samples[1:]
         done += m
         if (why := bound_problem(samples[done - m:done] if keep else y, bound, what.format(done=done))) is not None:
             raise why
@@ -154,14 +154,14 @@ def run_transient(system: System, y, count: int, *, per: int, settings: Settings
     done = checked = 0
     while done < count:
         m = min(per, count - done)
-        out = flow(system, y, 0.0, m * T, steps=m * spp, settings=settings, record=m > 1)
+        out = flow(system, y, 0.0, m * T, steps=m * spp, settings=settings, record=True, record_every=spp)
         y = out.y
         done += m
         if (why := bound_problem(y, bound, TRANSIENT.format(done=done))) is not None:
             raise why
         if done >= count:
             break
-        window = np.concatenate([window, out.samples[spp::spp] if m > 1 else y[None, :]])[-stop.window:]
+        window = np.concatenate([window, out.samples[1:]])[-stop.window:]
         if stop.due(done, checked):
             checked = done
             if n := stop.period(window):

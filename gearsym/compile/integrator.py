@@ -34,6 +34,18 @@ def _array(problems: list[str], name: str, a, shape: tuple, *, dtype=np.float64,
         problems.append(f"{name} must have the shape {shape}{' (or more rows)' if at_least else ''}, not {a.shape}")
 
 
+def _every(problems: list[str], opt: np.ndarray, steps: int) -> int:
+    """``opt[Opt.RECORD_EVERY]`` as a stride (0: 1), a problem added unless it is a whole number dividing
+    ``steps``."""
+    every = opt[Opt.RECORD_EVERY]
+    if every == 0:
+        return 1
+    if not (every >= 1 and every == int(every) and int(steps) % int(every) == 0):
+        problems.append(f"options[Opt.RECORD_EVERY] = {every:g} must be a whole number dividing steps = {steps}")
+        return 1
+    return int(every)
+
+
 def checked_call(library, *, method: str, steps: int, y, p, phi, record, logs, event_log, side,
                  options: Mapping[Opt, float], methods: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
     """Check the arrays of one call on ``library`` (its ``n_state``, ``n_param``, ``n_derived``, ``n_switching``)
@@ -56,12 +68,12 @@ def checked_call(library, *, method: str, steps: int, y, p, phi, record, logs, e
             problems.append(f"options are keyed by gearsym.abi.Opt, not {key!r}")
             continue
         opt[key] = float(value)
-    renorm = int(opt[Opt.RENORM])
+    renorm, every = int(opt[Opt.RENORM]), _every(problems, opt, steps)
     n = library.n_state
     _array(problems, "y", y, (n,), optional=False)
     _array(problems, "p", p, (library.n_param + library.n_derived,), at_least=True, optional=False, written=False)
     _array(problems, "phi", phi, (n, n), optional=not renorm)
-    _array(problems, "record", record, (int(steps) + 1, n), at_least=True)
+    _array(problems, "record", record, (int(steps) // every + 1, n), at_least=True)
     _array(problems, "logs", logs, (int(steps) // renorm if renorm > 0 else 0, n), at_least=True,
            optional=not renorm)
     _array(problems, "event_log", event_log, (0, 3 + n), at_least=True)
@@ -97,7 +109,7 @@ def checked_lanes(library, *, lanes: int, steps: int, t0, t1, y, p, p_stride: in
             problems.append(f"options are keyed by gearsym.abi.Opt, not {key!r}")
             continue
         opt[key] = float(value)
-    renorm = int(opt[Opt.RENORM])
+    renorm, every = int(opt[Opt.RENORM]), _every(problems, opt, steps)
     n, width = library.n_state, library.n_param + library.n_derived
     if p_stride not in (0, width) or isinstance(p_stride, bool):
         problems.append(f"p_stride must be 0 (one p for every lane) or {width}, not {p_stride!r}")
@@ -107,7 +119,7 @@ def checked_lanes(library, *, lanes: int, steps: int, t0, t1, y, p, p_stride: in
     _array(problems, "y", y, (lanes, n), optional=False)
     _array(problems, "p", p, (width,) if p_stride == 0 else (lanes, width), optional=False, written=False)
     _array(problems, "phi", phi, (lanes, n, n), optional=not renorm)
-    _array(problems, "record", record, (lanes, int(steps) + 1, n))
+    _array(problems, "record", record, (lanes, int(steps) // every + 1, n))
     _array(problems, "logs", logs, (lanes, int(steps) // renorm if renorm > 0 else 0, n), optional=not renorm)
     _array(problems, "event_log", event_log, (lanes, event_log.shape[1] if isinstance(event_log, np.ndarray)
                                               and event_log.ndim == 3 else 0, 3 + n))

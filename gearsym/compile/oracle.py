@@ -264,6 +264,7 @@ def rk4(module, p, *, t0: float, t1: float, steps: int, y: np.ndarray, phi: np.n
     run.log = event_log
     n, ns = run.n, run.ns
     renorm = int(opt[Opt.RENORM])
+    every = max(1, int(opt[Opt.RECORD_EVERY]))
     state = np.array(y, dtype=float)
     tangent = None if phi is None else np.array(phi, dtype=float)
     if ns and side[0] != 0:
@@ -319,8 +320,8 @@ def rk4(module, p, *, t0: float, t1: float, steps: int, y: np.ndarray, phi: np.n
                 first = None if to_jump else last
                 start = end
                 at_jump, t = to_jump, tb
-            if record is not None:
-                record[k + 1] = state
+            if record is not None and (k + 1) % every == 0:
+                record[(k + 1) // every] = state
             if renorm and (k + 1) % renorm == 0:
                 tangent = _orthonormalise(tangent, logs[(k + 1) // renorm - 1])
                 first = None   # J Phi at the start was of the old Phi

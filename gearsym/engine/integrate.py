@@ -15,6 +15,8 @@ written independently from the same contract
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 from numbers import Integral
 
@@ -45,7 +47,8 @@ class Flow:
     monodromy : ndarray or None
         ``Phi(t1)`` with ``Phi(t0) = I``, saltation included (``variational=True``).
     samples : ndarray or None
-        The state at the ``steps + 1`` grid points, shape ``(steps + 1, n)`` (``record=True``).
+        The state at the ``steps + 1`` grid points, shape ``(steps + 1, n)`` (``record=True``); with
+        ``record_every=e``, at every ``e``-th of them, shape ``(steps // e + 1, n)``.
     events : int
         Switching crossings.
     evaluations : int
@@ -127,7 +130,7 @@ def _checked(system: System, y0, t0, t1, steps) -> tuple[np.ndarray, float, floa
 
 def flow(system: System, y0, t0: float, t1: float, *, steps: int, settings: Settings = Settings(),
          variational: bool = False, record: bool = False, log_events: int = 0, tangent=None,
-         renormalise: int = 0) -> Flow:
+         renormalise: int = 0, record_every: int = 1) -> Flow:
     """Integrate ``system`` from ``(t0, y0)`` to ``t1`` on a grid of ``steps`` equal steps.
 
     Parameters
@@ -143,6 +146,12 @@ def flow(system: System, y0, t0: float, t1: float, *, steps: int, settings: Sett
         Also integrate ``Phi' = J Phi`` from ``Phi(t0) = I``, with saltation.
     record : bool
         Keep the state at the ``steps + 1`` grid points.
+    record_every : int
+        With ``record``: keep it at every this many grid points only (a divisor of ``steps``): the
+        stroboscopic samples of a span of whole periods, without the grid between them. A span of more than
+        :data:`CHUNK_STEPS` steps runs in pieces of whole strides then, so when the stride does not divide
+        :data:`CHUNK_STEPS` its grid times may differ from an unstrided run's in the last bit (the states, by
+        the rounding that accumulates over the span).
     log_events : int
         Keep up to this many crossings in ``Flow.event_log``.
     tangent : array_like, optional
@@ -182,14 +191,16 @@ def flow(system: System, y0, t0: float, t1: float, *, steps: int, settings: Sett
     n = system.n_state
     phi = _tangent(tangent, n, variational)
     renorm = _renormalise(renormalise, steps, variational)
-    if record and (steps + 1) * n * 8 > MAX_RECORD_BYTES:
-        raise SettingsError(f"recording {steps + 1} grid points of {n} states needs "
-                            f"{(steps + 1) * n * 8 / 2**30:.1f} GiB; record fewer steps "
+    every = record_stride(record_every, steps)
+    rows = steps // every + 1
+    if record and rows * n * 8 > MAX_RECORD_BYTES:
+        raise SettingsError(f"recording {rows} grid points of {n} states needs "
+                            f"{rows * n * 8 / 2**30:.1f} GiB; record fewer steps "
                             f"(at most {MAX_RECORD_BYTES // 2**30} GiB)")
     options = {Opt.MODE: settings.events == "paper", Opt.SALTATION: settings.saltation, Opt.RTOL: settings.rtol,
                Opt.ATOL: settings.atol, Opt.EVENTS_PER_STEP: settings.max_events_per_step,
-               Opt.GRAZING: settings.grazing_tol, Opt.RENORM: renorm}
-    rec = np.empty((steps + 1, n)) if record else None
+               Opt.GRAZING: settings.grazing_tol, Opt.RENORM: renorm, Opt.RECORD_EVERY: every if record else 1}
+    rec = np.empty((rows, n)) if record else None
     elog = np.empty((log_events, 3 + n)) if log_events else None
     logs = np.empty((steps // renorm, n)) if renorm else None
     side = np.zeros(max(len(system.switching_names), 1), dtype=np.intc)
@@ -197,7 +208,7 @@ def flow(system: System, y0, t0: float, t1: float, *, steps: int, settings: Sett
 
     # A long span runs as pieces of the same grid, with the sides, Phi and the counts carried across: an
     # integrator call cannot be interrupted, and between pieces Ctrl-C is seen. Pieces hold whole intervals.
-    piece = max(renorm, CHUNK_STEPS // renorm * renorm) if renorm else CHUNK_STEPS
+    piece = piece_steps(renorm, every if record else 1)
     for a in range(0, steps, piece):
         b = min(a + piece, steps)
         ta = t0 if a == 0 else t0 + a * (t1 - t0) / steps
@@ -205,7 +216,7 @@ def flow(system: System, y0, t0: float, t1: float, *, steps: int, settings: Sett
         logged = totals["logged"]
         status, info = system.library.integrate(
             method=settings.method, t0=ta, t1=tb, steps=b - a, y=y, p=system.p, phi=phi,
-            record=rec[a:] if rec is not None else None, logs=logs[a // renorm:] if renorm else None,
+            record=rec[a // every:] if rec is not None else None, logs=logs[a // renorm:] if renorm else None,
             event_log=elog[logged:] if elog is not None else None, side=side, options=options)
         for key, slot in (("events", Info.EVENTS), ("evals", Info.EVALS), ("steps", Info.STEPS),
                           ("grazing", Info.GRAZING), ("logged", Info.LOGGED)):
@@ -239,6 +250,22 @@ def _tangent(tangent, n: int, variational: bool) -> np.ndarray | None:
     if phi is None or phi.shape != (n, n) or not np.all(np.isfinite(phi)):
         raise SettingsError(f"tangent must be {n} x {n} finite numbers (Phi at t0)")
     return np.ascontiguousarray(phi)
+
+
+def record_stride(record_every, steps: int) -> int:
+    """``record_every`` checked: a whole number of grid steps dividing ``steps``."""
+    if isinstance(record_every, bool) or not isinstance(record_every, Integral) or record_every < 1 \
+            or steps % record_every:
+        raise SettingsError(f"record_every must be a whole number of grid steps dividing steps = {steps}, "
+                            f"not {record_every!r}")
+    return int(record_every)
+
+
+def piece_steps(renorm: int, every: int) -> int:
+    """Grid steps of one integrator call of a long span: :data:`CHUNK_STEPS` or fewer, whole renormalisation
+    intervals and whole recording strides, so that each piece starts on a recorded point."""
+    unit = math.lcm(renorm or 1, every)
+    return max(unit, CHUNK_STEPS // unit * unit)
 
 
 def _renormalise(renormalise, steps: int, variational: bool) -> int:

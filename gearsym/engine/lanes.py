@@ -21,7 +21,8 @@ import numpy as np
 
 from gearsym.abi import Info, Opt
 from gearsym.compile.system import System
-from gearsym.engine.integrate import CHUNK_STEPS, MAX_RECORD_BYTES, Flow, _checked, _raise_for, _renormalise, _tangent
+from gearsym.engine.integrate import (MAX_RECORD_BYTES, Flow, _checked, _raise_for, _renormalise, _tangent,
+                                      piece_steps, record_stride)
 from gearsym.engine.nonfinite import check_tangent
 from gearsym.engine.settings import Settings
 from gearsym.errors import IntegrationError, SettingsError
@@ -35,7 +36,7 @@ _COUNTS = (("events", Info.EVENTS), ("evals", Info.EVALS), ("steps", Info.STEPS)
 
 def lane_flows(systems: Sequence[System], starts: Sequence, spans: Sequence[tuple[float, float]], *, steps: int,
                settings: Settings = Settings(), variational: bool = False, record: bool = False,
-               tangents: Sequence | None = None, renormalise: int = 0 
+               tangents: Sequence | None = None, renormalise: int = 0, record_every: int = 1
                ) -> list[Flow | IntegrationError]:
     """:func:`~gearsym.engine.integrate.flow` of each lane ``k``: ``systems[k]`` from ``(spans[k][0], starts[k])``
     to ``spans[k][1]`` on ``steps`` grid steps, in one integrator call per piece of the span.
@@ -48,7 +49,7 @@ def lane_flows(systems: Sequence[System], starts: Sequence, spans: Sequence[tupl
         The start states.
     spans : sequence of (float, float)
         ``(t0, t1)`` of each lane.
-    steps, settings, variational, record, renormalise
+    steps, settings, variational, record, renormalise, record_every
         As :func:`~gearsym.engine.integrate.flow`, shared by the lanes (``settings.method`` must be ``"rk4"``).
     tangents : sequence of array_like, optional
         ``Phi(t0)`` of each lane (default the identity); with ``variational``.
@@ -84,13 +85,15 @@ def lane_flows(systems: Sequence[System], starts: Sequence, spans: Sequence[tupl
     elif tangents is not None:
         raise SettingsError("tangent (Phi at t0) needs variational=True")
     renorm = _renormalise(renormalise, steps, variational)
-    if record and count * (steps + 1) * n * 8 > MAX_RECORD_BYTES:
-        raise SettingsError(f"recording {steps + 1} grid points of {n} states in {count} lanes needs "
-                            f"{count * (steps + 1) * n * 8 / 2**30:.1f} GiB; record fewer steps or lanes")
+    every = record_stride(record_every, steps)
+    rows = steps // every + 1
+    if record and count * rows * n * 8 > MAX_RECORD_BYTES:
+        raise SettingsError(f"recording {rows} grid points of {n} states in {count} lanes needs "
+                            f"{count * rows * n * 8 / 2**30:.1f} GiB; record fewer steps or lanes")
     options = {Opt.MODE: settings.events == "paper", Opt.SALTATION: settings.saltation, Opt.RTOL: settings.rtol,
                Opt.ATOL: settings.atol, Opt.EVENTS_PER_STEP: settings.max_events_per_step,
-               Opt.GRAZING: settings.grazing_tol, Opt.RENORM: renorm}
-    rec = np.empty((count, steps + 1, n)) if record else None
+               Opt.GRAZING: settings.grazing_tol, Opt.RENORM: renorm, Opt.RECORD_EVERY: every if record else 1}
+    rec = np.empty((count, rows, n)) if record else None
     logs = np.empty((count, steps // renorm, n)) if renorm else None
     side = np.zeros((count, max(len(first.switching_names), 1)), dtype=np.intc)
     shared = all(s is first or np.array_equal(s.p, first.p) for s in systems)
@@ -98,12 +101,12 @@ def lane_flows(systems: Sequence[System], starts: Sequence, spans: Sequence[tupl
     totals = [{key: 0 for key, _ in _COUNTS} for _ in range(count)]
     results: list[Flow | IntegrationError | None] = [None] * count
     live = np.arange(count)
-    piece = max(renorm, CHUNK_STEPS // renorm * renorm) if renorm else CHUNK_STEPS
+    piece = piece_steps(renorm, every if record else 1)
     for a in range(0, steps, piece):   # the pieces of flow, with the same bounds
         b = min(a + piece, steps)
         ta = t0[live] if a == 0 else t0[live] + a * (t1[live] - t0[live]) / steps
         tb = t1[live] if b == steps else t0[live] + b * (t1[live] - t0[live]) / steps
-        block = _Block(y, phi, rec, logs, side, live, a, b, renorm, totals)
+        block = _Block(y, phi, rec, logs, side, live, a, b, renorm, every, totals)
         _, info = first.library.integrate_lanes(
             t0=np.ascontiguousarray(ta), t1=np.ascontiguousarray(tb), steps=b - a, y=block.y, p=params if shared
             else np.ascontiguousarray(params[live]), phi=block.phi, record=block.rec, logs=block.logs,
@@ -141,11 +144,11 @@ class _Block:
     lane is live the call works on the whole arrays themselves (and on the records too when the piece is the whole
     span), with nothing to copy back."""
 
-    def __init__(self, y, phi, rec, logs, side, live, a, b, renorm, totals):
+    def __init__(self, y, phi, rec, logs, side, live, a, b, renorm, stride, totals):
         self.whole = (y, phi, rec, logs, side)
-        self.live, self.a, self.renorm, self.totals = live, a, renorm, totals
+        self.live, self.a, self.renorm, self.stride, self.totals = live, a, renorm, stride, totals
         every = len(live) == len(y)   # live is in order: every lane, in order
-        span = every and a == 0 and (rec is None or b + 1 == rec.shape[1]) and (
+        span = every and a == 0 and (rec is None or b // stride + 1 == rec.shape[1]) and (
             logs is None or b // renorm == logs.shape[1])
         self.own = every, span
 
@@ -155,7 +158,8 @@ class _Block:
         self.y = part(y)
         self.phi = None if phi is None else part(phi)
         self.side = part(side)
-        self.rec = None if rec is None else rec if span else np.ascontiguousarray(rec[live, a:b + 1])
+        self.rec = None if rec is None else rec if span else np.ascontiguousarray(
+            rec[live, a // stride:b // stride + 1])
         self.logs = None if logs is None else logs if span else np.ascontiguousarray(
             logs[live, a // renorm:b // renorm])
 
@@ -170,7 +174,7 @@ class _Block:
                 phi[live] = self.phi
         if not span:
             if rec is not None:
-                rec[live, a:a + self.rec.shape[1]] = self.rec
+                rec[live, a // self.stride:a // self.stride + self.rec.shape[1]] = self.rec
             if logs is not None:
                 logs[live, a // self.renorm:a // self.renorm + self.logs.shape[1]] = self.logs
         counts = info[:, [slot for _, slot in _COUNTS]].astype(int).tolist()

@@ -14,7 +14,7 @@ surfaces = [h_m_drive, h_m_back]; side[k] = +1 or -1 is the side of surface k.
 
 import math
 
-ABI_VERSION = 9
+ABI_VERSION = 10
 N_STATE = 2
 N_PARAM = 43
 N_DERIVED = 37

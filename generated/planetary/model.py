@@ -14,7 +14,7 @@ surfaces = [h_sp1_drive, h_sp1_back, h_sp2_drive, h_sp2_back, h_sp3_drive, h_sp3
 
 import math
 
-ABI_VERSION = 9
+ABI_VERSION = 10
 N_STATE = 10
 N_PARAM = 12
 N_DERIVED = 11

@@ -14,7 +14,7 @@ surfaces = [h_m1_drive, h_m1_back, h_m2_drive, h_m2_back]; side[k] = +1 or -1 is
 
 import math
 
-ABI_VERSION = 9
+ABI_VERSION = 10
 N_STATE = 10
 N_PARAM = 25
 N_DERIVED = 20

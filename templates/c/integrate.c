@@ -60,7 +60,8 @@
  *
  * Phi (n x n, row-major), when not NULL, is integrated with Phi' = J Phi from
  * its given value. rec, when not NULL, receives the state at the nsteps+1
- * grid points (gs_dp45: from its dense output). elog, when not NULL, receives
+ * grid points (gs_dp45: from its dense output), or with opt[GS_OPT_RECORD_EVERY] = e > 1 (a divisor
+ * of nsteps) at every e-th of them: nsteps / e + 1 rows, grid point j in row j / e. elog, when not NULL, receives
  * up to elog_cap events as rows (time, surface, new side, state[0..n-1]).
  * side, when not NULL, holds one side (+1/-1) per surface: taken as the start's
  * sides when its first entry is not 0 (else read from y), and set to the sides
@@ -112,7 +113,7 @@ typedef struct {
     const gs_model *m;
     const double *p;
     int n, ns, nn;                 /* nn = n*n when Phi is integrated, else 0 */
-    int mode, saltation, budget, plain, renorm;
+    int mode, saltation, budget, plain, renorm, rec_every;
     double grazing_tol;
     long evals, glided;
     int events, grazing, step_events, stalls;
@@ -146,6 +147,8 @@ static int gs_open(gs_ctx *c, const gs_model *m, const double *p, double t0, con
     c->budget = (int)opt[GS_OPT_EVENTS_PER_STEP];
     c->plain = opt[GS_OPT_PLAIN] != 0.0;
     c->renorm = opt[GS_OPT_RENORM] >= 1.0 && opt[GS_OPT_RENORM] <= 2147483647.0 ? (int)opt[GS_OPT_RENORM] : 0;
+    c->rec_every = opt[GS_OPT_RECORD_EVERY] >= 1.0 && opt[GS_OPT_RECORD_EVERY] <= 2147483647.0
+                   ? (int)opt[GS_OPT_RECORD_EVERY] : 1;
     c->grazing_tol = opt[GS_OPT_GRAZING];
     c->elog = elog;
     c->elog_cap = elog ? elog_cap : 0;
@@ -791,7 +794,8 @@ GS_HOT int gs_glide_with(gs_ctx *c, double t0, double H, int k0, int kt, int kma
             memcpy(P, Pn, sizeof P);
             memcpy(K[0], K[4], sizeof K[0]);
         }
-        if (rec) memcpy(rec + (size_t)(k + 1) * GS_GN, Y, sizeof Y);
+        if (rec && (k + 1) % c->rec_every == 0)
+            memcpy(rec + (size_t)((k + 1) / c->rec_every) * GS_GN, Y, sizeof Y);
         e0 = e1;
     }
     if (k == k0) return 0;
@@ -838,7 +842,7 @@ static int gs_rk4_begin(gs_run *r, GS_INTEGRATOR_PARAMS)
     int status = gs_open(c, m, p, t0, y, Phi != NULL, opt, elog, elog_cap, side);
     if (status) return gs_finish(c, status, info, side);
     if (!(nsteps >= 1) || !isfinite(t0) || !isfinite(t1) || !(t1 > t0) || !gs_finite(y, c->n)
-        || (c->renorm && (!Phi || !logs || nsteps % c->renorm)))
+        || (c->renorm && (!Phi || !logs || nsteps % c->renorm)) || nsteps % c->rec_every)
         return gs_finish(c, GS_BAD_ARGUMENTS, info, side);
     r->t0 = t0;
     r->t1 = t1;
@@ -922,7 +926,8 @@ static void gs_rk4_step_general(gs_run *r, int k)
         at_jump = to_jump;
         t = tb;
     }
-    if (rec && !status) memcpy(rec + (size_t)(k + 1) * n, y, sizeof(double) * n);
+    if (rec && !status && (k + 1) % c->rec_every == 0)
+        memcpy(rec + (size_t)((k + 1) / c->rec_every) * n, y, sizeof(double) * n);
     if (c->renorm && !status && (k + 1) % c->renorm == 0) {
         gs_renormalise(n, Phi, logs + (size_t)((k + 1) / c->renorm - 1) * n);
         have_k1 = 0;
@@ -992,7 +997,8 @@ int gs_dp45(GS_INTEGRATOR_PARAMS)
     if (status) return gs_finish(&c, status, info, side);
     double rtol = opt[GS_OPT_RTOL], atol = opt[GS_OPT_ATOL];
     if (!(nsteps >= 1) || !isfinite(t0) || !isfinite(t1) || !(t1 > t0) || !gs_finite(y, c.n) || !(rtol > 0)
-        || !(atol > 0) || c.mode != 0 || (c.renorm && (!Phi || !logs || nsteps % c.renorm)))
+        || !(atol > 0) || c.mode != 0 || (c.renorm && (!Phi || !logs || nsteps % c.renorm))
+        || nsteps % c.rec_every)
         return gs_finish(&c, GS_BAD_ARGUMENTS, info, side);
     int n = c.n, nn = c.nn, ni = 0, next = 0, have_k1 = 0, have_h = 0, accepted = 0, irec = 1, ir = 1;
     double *instants = gs_instants(m, p, t0, t1, &ni);
@@ -1043,7 +1049,8 @@ int gs_dp45(GS_INTEGRATOR_PARAMS)
         for (; rec && irec <= nsteps; ++irec) {   /* grid points reached by this step, from its dense output */
             double tg = irec == nsteps ? t1 : t0 + irec * G;
             if (tg > tnew) break;
-            gs_dp_dense(&c, hstep, y, (tg - t) / hstep, rec + (size_t)irec * n);
+            if (irec % c.rec_every == 0)
+                gs_dp_dense(&c, hstep, y, (tg - t) / hstep, rec + (size_t)(irec / c.rec_every) * n);
         }
         memcpy(y, c.yn, sizeof(double) * n);
         if (Phi) memcpy(Phi, c.Pn, sizeof(double) * nn);
@@ -1075,7 +1082,7 @@ int gs_dp45(GS_INTEGRATOR_PARAMS)
             h = fmax(h, wanted);
         }
     }
-    if (rec && !status) memcpy(rec + (size_t)nsteps * n, y, sizeof(double) * n);
+    if (rec && !status) memcpy(rec + (size_t)(nsteps / c.rec_every) * n, y, sizeof(double) * n);
     free(instants);
     info[GS_INFO_STEPS] = accepted;
     return gs_finish(&c, status, info, side);
@@ -1250,8 +1257,9 @@ static int gs_glide_lanes(gs_run *const *R, int k0, int kmax, int *need, int *ah
                         hA[i][l] = hB[i][l];
                         rA[i][l] = rB[i][l];
                     }
-                    if (R[l]->rec)
-                        for (int i = 0; i < GS_GN; ++i) R[l]->rec[(size_t)(k + 1) * GS_GN + i] = Y[i][l];
+                    if (R[l]->rec && (k + 1) % R[l]->c.rec_every == 0)
+                        for (int i = 0; i < GS_GN; ++i)
+                            R[l]->rec[(size_t)((k + 1) / R[l]->c.rec_every) * GS_GN + i] = Y[i][l];
                 }
                 break;
             }
@@ -1262,8 +1270,9 @@ static int gs_glide_lanes(gs_run *const *R, int k0, int kmax, int *need, int *ah
         memcpy(rA, rB, sizeof rA);
         if (recording)
             for (int l = 0; l < GS_LW; ++l)
-                if (R[l]->rec)
-                    for (int i = 0; i < GS_GN; ++i) R[l]->rec[(size_t)(k + 1) * GS_GN + i] = Y[i][l];
+                if (R[l]->rec && (k + 1) % R[l]->c.rec_every == 0)
+                    for (int i = 0; i < GS_GN; ++i)
+                        R[l]->rec[(size_t)((k + 1) / R[l]->c.rec_every) * GS_GN + i] = Y[i][l];
         if (GS_N_EXCITE && !shared) memcpy(e0, e1, sizeof e0);
     }
     const int done = k - k0;
@@ -1337,6 +1346,8 @@ int gs_rk4_lanes(const gs_model *m, int lanes, const double *t0, const double *t
     const int renorm = r >= 1.0 && r <= 2147483647.0 ? (int)r : 0;
     const size_t n = (size_t)m->n_state, ns = m->n_switching > 0 ? (size_t)m->n_switching : 1;
     const size_t n_logs = renorm ? (size_t)(nsteps / renorm) : 0;
+    const double e = opt[GS_OPT_RECORD_EVERY];
+    const size_t rec_rows = (size_t)(nsteps / (e >= 1.0 && e <= 2147483647.0 ? (int)e : 1)) + 1;   /* per lane */
     int failed = 0;
 #ifdef GS_GLIDE
     if (!Phi && !(opt[GS_OPT_PLAIN] != 0.0)) {   /* state only: blocks of GS_LW lanes in lockstep */
@@ -1347,7 +1358,7 @@ int gs_rk4_lanes(const gs_model *m, int lanes, const double *t0, const double *t
                 for (int j = 0; j < count; ++j) {
                     const size_t L = (size_t)(a + j);
                     failed += gs_rk4(m, t0[L], t1[L], nsteps, y + L * n, p + L * (size_t)p_stride, NULL,
-                                     rec ? rec + L * ((size_t)nsteps + 1) * n : NULL, NULL,
+                                     rec ? rec + L * rec_rows * n : NULL, NULL,
                                      elog ? elog + L * (size_t)elog_cap * (3 + n) : NULL, elog_cap, side + L * ns,
                                      opt, info + L * GS_N_INFO) != GS_OK;
                 }
@@ -1357,7 +1368,7 @@ int gs_rk4_lanes(const gs_model *m, int lanes, const double *t0, const double *t
                 const size_t L = (size_t)(a + j);
                 R[j] = &runs[j];
                 gs_rk4_begin(R[j], m, t0[L], t1[L], nsteps, y + L * n, p + L * (size_t)p_stride, NULL,
-                             rec ? rec + L * ((size_t)nsteps + 1) * n : NULL, NULL,
+                             rec ? rec + L * rec_rows * n : NULL, NULL,
                              elog ? elog + L * (size_t)elog_cap * (3 + n) : NULL, elog_cap, side + L * ns, opt,
                              info + L * GS_N_INFO);
             }
@@ -1373,7 +1384,7 @@ int gs_rk4_lanes(const gs_model *m, int lanes, const double *t0, const double *t
     for (int l = 0; l < lanes; ++l) {
         const size_t L = (size_t)l;
         int status = gs_rk4(m, t0[l], t1[l], nsteps, y + L * n, p + L * (size_t)p_stride,
-                            Phi ? Phi + L * n * n : NULL, rec ? rec + L * ((size_t)nsteps + 1) * n : NULL,
+                            Phi ? Phi + L * n * n : NULL, rec ? rec + L * rec_rows * n : NULL,
                             logs ? logs + L * n_logs * n : NULL, elog ? elog + L * (size_t)elog_cap * (3 + n) : NULL,
                             elog_cap, side + L * ns, opt, info + L * GS_N_INFO);
         failed += status != GS_OK;
