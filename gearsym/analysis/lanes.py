@@ -22,6 +22,7 @@ from gearsym.analysis.sweep import (RECORDING, SweepPoint, SweepSettings, failed
                                     point_of_samples, stopped_early)
 from gearsym.analysis.transient import TRANSIENT, Divergent, EarlyStop, bound_problem
 from gearsym.compile.system import System
+from gearsym.engine.integrate import period_steps
 from gearsym.engine.lanes import LANES, lane_flows
 from gearsym.engine.settings import Settings
 from gearsym.errors import IntegrationError
@@ -57,7 +58,19 @@ def points_in_lanes(systems: Sequence[System], starts: Sequence, *, settings: Se
                     cs: ClassifySettings) -> list[SweepPoint]:
     """:func:`~gearsym.analysis.sweep.sweep_point` (fixed start) of each system from its start, their transients
     and records run in lanes (:func:`periods_in_lanes`: the same integrator calls, so the same points), the rest
-    (the exponent, the settle rule, the label) per point."""
+    (the exponent, the settle rule, the label) per point. Systems whose forcing periods hold different numbers of
+    reference periods (:func:`~gearsym.engine.integrate.period_steps`) run in lanes of their own kind, each on its
+    own grid, as the scalar path runs it."""
+    kinds: dict[tuple[int, int], list[int]] = {}
+    for k, system in enumerate(systems):
+        kinds.setdefault((period_steps(system, settings), periods_per_call(system, settings)), []).append(k)
+    if len(kinds) > 1:
+        points: list = [None] * len(systems)
+        for group in kinds.values():
+            for k, point in zip(group, points_in_lanes([systems[k] for k in group], [starts[k] for k in group],
+                                                       settings=settings, ss=ss, cs=cs)):
+                points[k] = point
+        return points
     per = periods_per_call(systems[0], settings)
     ends = periods_in_lanes(systems, starts, ss.transient, per=per, settings=settings, bound=ss.bound, keep=False,
                             what=TRANSIENT, stop=EarlyStop.of(ss.record, cs) if ss.stop_early else None)
@@ -85,6 +98,9 @@ def periods_in_lanes(systems: Sequence[System], starts: Sequence, count: int, *,
     ``what``, which may name ``{done}``: the periods run) or the :class:`IntegrationError` of the call."""
     if keep and stop is not None:
         raise ValueError("periods_in_lanes: keep and stop exclude each other")
+    spp = period_steps(systems[0], settings) if systems else settings.steps
+    if any(period_steps(s, settings) != spp for s in systems):
+        raise ValueError("periods_in_lanes: the systems' forcing periods need the same grid steps")
     ys = [np.array(y, dtype=float) for y in starts]
     samples = [np.empty((count, s.n_state)) if keep else None for s in systems]
     windows = [np.empty((0, s.n_state)) for s in systems]
@@ -94,7 +110,7 @@ def periods_in_lanes(systems: Sequence[System], starts: Sequence, count: int, *,
     while done < count and live:
         m = min(per, count - done)
         flows = lane_flows([systems[k] for k in live], [ys[k] for k in live],
-                           [(0.0, m * systems[k].forcing_period) for k in live], steps=m * settings.steps,
+                           [(0.0, m * systems[k].forcing_period) for k in live], steps=m * spp,
                            settings=settings, record=(keep or stop is not None) and m > 1)
         still = []
         for k, f in zip(live, flows):
@@ -103,7 +119,7 @@ def periods_in_lanes(systems: Sequence[System], starts: Sequence, count: int, *,
                 continue
             ys[k] = f.y
             if keep or stop is not None:
-                ends = f.samples[settings.steps::settings.steps] if m > 1 else f.y[None, :]
+                ends = f.samples[spp::spp] if m > 1 else f.y[None, :]
                 if keep:
                     samples[k][done:done + m] = ends
                 else:

@@ -110,3 +110,43 @@ def test_the_basins_table_gives_each_cells_reason(tmp_path):
     escaped = [r for r in rows if r["label"] == "divergent"]
     assert escaped and all(r["reason"].startswith("diverged: the integration diverged") for r in escaped)
     assert any(r["label"] == "period-1" and r["reason"] for r in rows)
+
+
+def _same_plane(system, x, y, plane, settings):
+    a = parameter_plane(system, x, y, plane=plane, settings=settings, lanes=False)
+    b = parameter_plane(system, x, y, plane=plane, settings=settings, lanes=True)
+    assert [(p.index, p.label) for p in a] == [(p.index, p.label) for p in b]
+    assert all(p.value == q.value or (math.isnan(p.value) and math.isnan(q.value)) for p, q in zip(a, b)), \
+        [(p.value, q.value) for p, q in zip(a, b)]
+    return b
+
+
+def test_lanes_give_a_forcing_period_of_several_reference_periods_all_its_steps():
+    """two_tone_impact's forcing period is two reference periods (tones omega and 3 omega / 2): each gets --steps
+    steps on the scalar path (period_steps), and so in lanes; a lane on the grid of one reference period per
+    forcing period would reach other states (checked here too, so the comparison can fail)."""
+    from gearsym.analysis.lanes import periods_in_lanes
+    from gearsym.analysis.transient import periods
+
+    system = ode("two_tone_impact")
+    assert system.period_multiple == 2
+    settings = Settings(steps=64)
+    _same_plane(system, Axis("omega", 1.0, 1.6, 3), Axis("F1", 0.4, 0.4, 1),
+                PlaneSettings(quantity="lambda1", transient=40, record=20, max_period=4), settings)
+    start = np.zeros(2)
+    lane = periods_in_lanes([system], [start], 8, per=4, settings=settings, bound=1e6, keep=True, what="")[0]
+    whole = periods(system, start, 8, per=4, settings=settings, bound=1e6, keep=True, what="")
+    coarse = periods(system, start, 8, per=4, settings=Settings(steps=32), bound=1e6, keep=True, what="")
+    np.testing.assert_array_equal(lane[1], whole[1])
+    assert np.max(np.abs(whole[1] - coarse[1])) > 1e-9
+
+
+def test_a_map_block_whose_points_have_different_common_periods_is_the_scalar_map():
+    """micro_segment's ratio rho_p sets the common period: rho_p = 1, 0.75, 0.5 give forcing periods of 1, 4 and 2
+    reference periods, in one block of lanes; each point is integrated on its own grid, as alone."""
+    system = gear("micro_segment").with_params(Fp1=0.05)
+    x = Axis("rho_p", 0.5, 1.0, 3)
+    assert [system.with_params(rho_p=v).period_multiple for v in x.values()] == [2, 4, 1]
+    points = _same_plane(system, x, Axis("zeta", 0.08, 0.08, 1),
+                         PlaneSettings(quantity="lambda1", transient=20, record=20, max_period=4), Settings(steps=64))
+    assert all(math.isfinite(p.value) for p in points)
