@@ -259,7 +259,8 @@ def run_basins(args) -> int:
         meta = model_meta(model, args.argv, args.option) | {
             "kind": "basin map", "params": system.params, "settings": settings.as_dict(),
             "basin_settings": {k: getattr(bs, k) for k in ("transient", "record", "lyapunov_periods", "settle",
-                                                           "bound", "match_tol")}} | result.meta() | stop_meta(limits)
+                                                           "bound", "match_tol", "stop_early")},
+        } | result.meta() | stop_meta(limits)
         from gearsym.io.atomic import write_each
         from gearsym.io.export import write_result
 

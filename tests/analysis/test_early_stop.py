@@ -127,4 +127,6 @@ def test_the_commands_run_the_whole_transient_when_asked(tmp_path, capsys):
                      *extra]) == 0
         reasons = out.read_text(encoding="utf-8")
         assert ("transient stopped after" in reasons) is (name == "early")
+        meta = json.loads(out.with_suffix(".json").read_text(encoding="utf-8"))
+        assert meta["basin_settings"]["stop_early"] is (name == "early")
     capsys.readouterr()
