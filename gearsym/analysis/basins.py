@@ -72,8 +72,9 @@ class BasinSettings:
     stop_early : bool
         Stop a start's transient once its last ``record`` stroboscopic samples repeat with a period up to the
         classifier's ``max_period`` to a thousandth of its ``period_tol``
-        (:class:`~gearsym.analysis.transient.EarlyStop`, checked every ``record`` periods or more; then run on to
-        the phase where the whole transient ends); default on. Off: always the whole ``transient``.
+        (:class:`~gearsym.analysis.transient.EarlyStop`, checked once ``record`` periods have run, then at
+        the end of the first call after every ``min(record, 32)`` periods; then run on to the phase where the
+        whole transient ends); default on. Off: always the whole ``transient``.
     progress : bool
         A progress bar on a terminal.
     """

@@ -122,8 +122,9 @@ class PlaneSettings:
         The state every point starts from; default the zero state.
     stop_early : bool
         Stop a point's transient once its last ``record`` stroboscopic samples repeat with a period up to
-        ``max_period`` to a thousandth of ``tol`` (:class:`~gearsym.analysis.transient.EarlyStop`, checked every
-        ``record`` periods or more; then run on to the phase where the whole transient ends); default on. Off:
+        ``max_period`` to a thousandth of ``tol`` (:class:`~gearsym.analysis.transient.EarlyStop`, checked once
+        ``record`` periods have run, then at the end of the first call after every ``min(record, 32)`` periods;
+        then run on to the phase where the whole transient ends); default on. Off:
         always the whole ``transient``. A point that never repeats runs the whole transient either way.
     """
 
