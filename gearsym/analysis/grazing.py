@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from gearsym.compile.system import System
-from gearsym.engine.integrate import flow
+from gearsym.engine.integrate import flow, steps_for
 from gearsym.engine.settings import Settings
 
 
@@ -99,7 +99,7 @@ class GrazingMonitor:
             if len(self.memo) > 64:
                 self.memo.clear()
             system, T = self.period_of(float(X[-1]))
-            steps = self.settings.steps * max(1, int(round(T / system.forcing_period)))
+            steps = steps_for(system, T, self.settings)   # settings.steps per reference period, as the orbit's
             self.memo[key] = surface_extremes(system, X[:-1], 0.0, T, steps=steps, settings=self.settings)
         return self.memo[key]
 
