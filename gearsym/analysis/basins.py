@@ -317,11 +317,12 @@ def settle(system: System, y0, *, settings: Settings = Settings(), bs: BasinSett
     return _outcome_of(system, point, settings, bs)
 
 
-def settle_lanes(system: System, starts, *, settings: Settings = Settings(), bs: BasinSettings = BasinSettings(),
-                 cs: ClassifySettings = ClassifySettings()) -> list[Outcome]:
+def settle_lanes(system: System | Sequence[System], starts, *, settings: Settings = Settings(),
+                 bs: BasinSettings = BasinSettings(), cs: ClassifySettings = ClassifySettings()) -> list[Outcome]:
     """:func:`settle` of each start, the transients and the recorded samples of all of them run in lanes
     (:func:`gearsym.analysis.lanes.points_in_lanes`, the same integrator calls as :func:`settle`'s, so the same
-    outcomes), the rest (the motion's label, the shooting) per start.
+    outcomes), the rest (the motion's label, the shooting) per start. ``system`` may be one system per start
+    (one compiled model at several parameter points: a chart's regions).
 
     Examples
     --------
@@ -330,9 +331,12 @@ def settle_lanes(system: System, starts, *, settings: Settings = Settings(), bs:
     >>> [o.label for o in settle_lanes(s, [[1.0, 0.0], [0.0, 2.0]], bs=BasinSettings(transient=200, record=4))]
     ['period-1', 'period-1']
     """
-    points = points_in_lanes([system] * len(starts), [start_state(system, y0) for y0 in starts], settings=settings,
+    systems = list(system) if isinstance(system, Sequence) else [system] * len(starts)
+    if len(systems) != len(starts):
+        raise SettingsError(f"settle_lanes needs one system per start ({len(starts)}), not {len(systems)}")
+    points = points_in_lanes(systems, [start_state(s, y0) for s, y0 in zip(systems, starts)], settings=settings,
                              ss=bs.sweep(), cs=cs)
-    return [_outcome_of(system, point, settings, bs) for point in points]
+    return [_outcome_of(s, point, settings, bs) for s, point in zip(systems, points)]
 
 
 def _outcome_of(system: System, point, settings: Settings, bs: BasinSettings) -> Outcome:

@@ -42,11 +42,12 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from gearsym.analysis.basins import BasinSettings, settle
+from gearsym.analysis.basins import BasinSettings, settle, settle_lanes
 from gearsym.analysis.chart_raster import regions_of
 from gearsym.analysis.chart_regimes import outcome_regimes, probe_cells, probe_note, regime_text
 from gearsym.analysis.chart_seeds import Seed, corrected_x, duplicate, on_locus, seeds_of, trace
 from gearsym.analysis.classify import ClassifySettings
+from gearsym.analysis.lanes import task_blocks, uses_lanes
 from gearsym.analysis.lyapunov import start_state
 from gearsym.analysis.continuation import ContinuationSettings
 from gearsym.analysis.loci import KINDS, LocusPoint, LocusSettings
@@ -314,6 +315,16 @@ def _region_task(shared: tuple, item: tuple):
     return outcome, (outcome_regimes(at, outcome, settings=settings, record=bs.record) if regimes else ((), None, 0.0))
 
 
+def _region_block(shared: tuple, block: tuple) -> list:
+    """:func:`_region_task` of each of a block of region starts, their transients and records in lanes
+    (:func:`~gearsym.analysis.basins.settle_lanes`: the same outcomes)."""
+    system, xname, yname, y0, settings, bs, cs, regimes = shared
+    ats = [system.with_params(**{xname: xv, yname: yv}) for xv, yv in block]
+    outcomes = settle_lanes(ats, [y0] * len(ats), settings=settings, bs=bs, cs=cs)
+    return [(o, outcome_regimes(at, o, settings=settings, record=bs.record) if regimes else ((), None, 0.0))
+            for at, o in zip(ats, outcomes)]
+
+
 def _seed_name(seed: Seed) -> str:
     return f"grazing {seed.surface}" if seed.surface else seed.kind
 
@@ -466,7 +477,12 @@ def stability_chart(system: System, *, x: tuple[str, float, float], y: tuple[str
         shared = (system, xname, yname, y0, settings, chart.basin(), cs, chart.regimes)
         regions = []
         probes = probe_cells(region_map, ((xlo, xhi), (ylo, yhi)), chart.regime_probes if chart.regimes else 0)
-        outcomes = list(executor.map(_region_task, [s[:2] for s in samples] + [q[1:] for q in probes], shared=shared))
+        starts = [s[:2] for s in samples] + [q[1:] for q in probes]
+        if uses_lanes(system):   # blocks of starts per task, in lanes
+            outcomes = [o for block in executor.map(_region_block, task_blocks(starts, executor.workers),
+                                                    shared=shared) for o in block]
+        else:
+            outcomes = list(executor.map(_region_task, starts, shared=shared))
         found: dict[int, list] = {}
         for (rid, px, py), (_, (regimes, _, _)) in zip(probes, outcomes[len(samples):]):
             found.setdefault(rid, []).append((float(px), float(py), regimes))

@@ -451,6 +451,48 @@ def fixed_start_task(task: _Task) -> SweepPoint:
                        cs=task.cs)
 
 
+def fixed_start_block(tasks: tuple[_Task, ...]) -> list[SweepPoint]:
+    """:func:`fixed_start_task` of each of a block of tasks (one model, one start, the same settings), their
+    transients and records in lanes (:func:`gearsym.analysis.lanes.points_in_lanes`, the same integrator calls,
+    so the same points)."""
+    from gearsym.analysis.lanes import points_in_lanes
+
+    first = tasks[0]
+    system = _system_of(first.source).with_params(**dict(first.params))
+    out: list[SweepPoint | None] = [None] * len(tasks)
+    ready = []
+    for k, task in enumerate(tasks):
+        try:
+            ready.append((k, system.with_params(**{task.param: task.value})))
+        except ParameterError:
+            out[k] = fixed_start_task(task)   # its failed point, with the reason
+    if ready:
+        points = points_in_lanes([at for _, at in ready], [np.array(first.y0)] * len(ready),
+                                 settings=first.settings, ss=first.ss, cs=first.cs)
+        for (k, _), point in zip(ready, points):
+            out[k] = replace(point, value=tasks[k].value)
+    return out  # type: ignore[return-value]
+
+
+def _fixed_points(system: System, tasks: list[_Task], executor: Executor, lanes: bool,
+                  param: str) -> Iterator[tuple[int, SweepPoint]]:
+    """``(task number, point)`` of each task as they finish: in blocks of lanes on the C backend (unless
+    ``lanes`` is off), else one task each."""
+    from gearsym.analysis.lanes import task_blocks, uses_lanes
+
+    if not (lanes and uses_lanes(system)):
+        yield from executor.map_unordered(fixed_start_task, tasks, describe=lambda t: f"{param} = {t.value:.6g}")
+        return
+    blocks = task_blocks(tasks, executor.workers)
+    starts = [0]
+    for b in blocks:
+        starts.append(starts[-1] + len(b))
+    for j, points in executor.map_unordered(fixed_start_block, blocks, describe=lambda b: (
+            f"{param} = {b[0].value:.6g}" if len(b) == 1 else f"{param} = {b[0].value:.6g} to {b[-1].value:.6g}")):
+        for i, point in enumerate(points):
+            yield starts[j] + i, point
+
+
 def _earlier_points(earlier: Sequence[SweepPoint], values: np.ndarray) -> dict[int, SweepPoint]:
     """``earlier`` by their places among ``values`` (the exact value); a point at no value, or twice, is refused."""
     places = {float(v): k for k, v in enumerate(values)}
@@ -483,7 +525,7 @@ def bifurcation_diagram(system: System, *, param: str = "omega", start: float, s
                         cs: ClassifySettings = ClassifySettings(), fixed_start: bool = False,
                         executor: Executor | None = None, source: Callable[[], System] | None = None,
                         earlier: Sequence[SweepPoint] = (),
-                        on_point: Callable[[SweepPoint], None] | None = None) -> SweepTable:
+                        on_point: Callable[[SweepPoint], None] | None = None, lanes: bool = True) -> SweepTable:
     """Sweep ``param`` over ``[start, stop]`` in steps of ``step`` and label the motion at every value.
 
     Parameters
@@ -514,6 +556,12 @@ def bifurcation_diagram(system: System, *, param: str = "omega", start: float, s
     on_point : callable, optional
         Fixed-start mode: called with each point as it is computed (not with
         ``earlier``), in the order they finish.
+    lanes : bool
+        Fixed-start mode on the C backend: hand the executor blocks of points
+        (:func:`~gearsym.analysis.lanes.task_blocks`), each block's transients and
+        records integrated in lanes (:func:`fixed_start_block`); ``False``: one
+        point per task (:func:`fixed_start_task`), the scalar path. The two give
+        the same points.
 
     Raises
     ------
@@ -538,6 +586,8 @@ def bifurcation_diagram(system: System, *, param: str = "omega", start: float, s
         problems.append(TypeProblem(f"fixed_start must be True or False, not {fixed_start!r}"[:120]))
     if source is not None and not callable(source):
         problems.append(TypeProblem(f"source must be a function that returns the System, not {source!r}"[:120]))
+    if not isinstance(lanes, bool):
+        problems.append(TypeProblem(f"lanes must be True or False, not {lanes!r}"[:120]))
     if (earlier or on_point is not None) and not fixed_start:
         problems.append("earlier and on_point are for fixed-start mode (in a sweep each point starts from the one "
                         "before)")
@@ -571,8 +621,7 @@ def bifurcation_diagram(system: System, *, param: str = "omega", start: float, s
                          for k in places]
                 arrived: dict[int, SweepPoint] = dict(kept)
                 try:   # as the points finish, so that a stop keeps every point done
-                    for k, point in executor.map_unordered(fixed_start_task, tasks,
-                                                           describe=lambda t: f"{param} = {t.value:.6g}"):
+                    for k, point in _fixed_points(system, tasks, executor, lanes, param):
                         arrived[places[k]] = point
                         if on_point is not None:
                             on_point(point)

@@ -25,15 +25,21 @@ VALUES = [float(v) for v in parameter_values(0.5, 1.1, 0.1)]   # 7 points
 
 @pytest.fixture()
 def computed(monkeypatch):
-    """The values whose points are computed (the fixed-start task of this process)."""
+    """The values whose points are computed (the fixed-start tasks of this process: one point, or a block of them
+    in lanes)."""
     calls = []
-    real = sweep_module.fixed_start_task
+    real, real_block = sweep_module.fixed_start_task, sweep_module.fixed_start_block
 
     def task(t):
         calls.append(t.value)
         return real(t)
 
+    def block(ts):
+        calls.extend(t.value for t in ts)
+        return real_block(ts)
+
     monkeypatch.setattr(sweep_module, "fixed_start_task", task)
+    monkeypatch.setattr(sweep_module, "fixed_start_block", block)
     return calls
 
 

@@ -150,3 +150,54 @@ def test_a_map_block_whose_points_have_different_common_periods_is_the_scalar_ma
     points = _same_plane(system, x, Axis("zeta", 0.08, 0.08, 1),
                          PlaneSettings(quantity="lambda1", transient=20, record=20, max_period=4), Settings(steps=64))
     assert all(math.isfinite(p.value) for p in points)
+
+
+def test_a_fixed_start_bifurcation_diagram_in_lanes_is_the_scalar_one():
+    """The dead-zone oscillator (switching) over omega, 11 points from one start: blocks of lanes against one task
+    per point, point by point to the bit (labels, reasons, samples, exponents), with transients that stop early
+    at different checks and one that never repeats."""
+    from gearsym.analysis.classify import ClassifySettings
+    from gearsym.analysis.sweep import SweepSettings, bifurcation_diagram
+
+    system = ode("deadzone_oscillator").with_params(F=0.3, zeta=0.02)
+    ss = SweepSettings(transient=200, record=32, lyapunov_periods=40, settle=0, mesh_quantities=False)
+    tables = [bifurcation_diagram(system, start=0.3, stop=1.3, step=0.1, fixed_start=True, y0=[0.5, 0.0],
+                                  settings=Settings(steps=128), ss=ss, cs=ClassifySettings(), lanes=lanes)
+              for lanes in (False, True)]
+    a, b = (t.points for t in tables)
+    assert [p.value for p in a] == [p.value for p in b] and len(b) == 11
+    for p, q in zip(a, b):
+        assert (p.label, p.motion.reason) == (q.label, q.motion.reason)
+        np.testing.assert_array_equal(p.samples, q.samples)
+        assert p.lambda1 == q.lambda1 or (math.isnan(p.lambda1) and math.isnan(q.lambda1))
+    reasons = [q.motion.reason for q in b]
+    assert any("transient stopped" in r for r in reasons) and not all("transient stopped" in r for r in reasons)
+
+
+def test_a_charts_region_starts_in_lanes_are_the_scalar_ones():
+    """The region labels of a stability chart, one task per region against blocks of them in lanes: the same
+    outcomes to the bit (labels, reasons, end and shooting states), and the same impact regimes of a gear train."""
+    from gearsym.analysis import chart
+    from gearsym.analysis.basins import BasinSettings
+    from gearsym.analysis.classify import ClassifySettings
+
+    bs = BasinSettings(transient=150, record=16, lyapunov_periods=0)
+    cases = [(ode("deadzone_oscillator"), "omega", "F", [(w, F) for w in (0.3, 0.6, 0.9) for F in (0.3, 1.0)], False),
+             (gear("kahraman_sdof"), "omega", "zeta", [(0.8, 0.05), (1.2, 0.05), (1.5, 0.1)], True)]
+    for system, xname, yname, starts, regimes in cases:
+        shared = (system, xname, yname, None, Settings(steps=128), bs, ClassifySettings(), regimes)
+        alone = [chart._region_task(shared, s) for s in starts]
+        lanes = chart._region_block(shared, tuple(starts))
+        assert len(lanes) == len(alone)
+        for (a, ra), (b, rb) in zip(alone, lanes):
+            assert (a.label, a.period, a.reason, a.stable) == (b.label, b.period, b.reason, b.stable)
+            np.testing.assert_array_equal(a.end_state, b.end_state)
+            assert (a.shooting_state is None) == (b.shooting_state is None)
+            if a.shooting_state is not None:
+                np.testing.assert_array_equal(a.shooting_state, b.shooting_state)
+            assert ra[0] == rb[0] and ra[2] == rb[2]   # the regimes, and the span they were measured over
+            assert (ra[1] is None) == (rb[1] is None)
+            if ra[1] is not None:
+                np.testing.assert_array_equal(ra[1], rb[1])   # the start they were measured from
+        if regimes:
+            assert any(r[0] for _, r in lanes)   # the gear train's regimes were measured
