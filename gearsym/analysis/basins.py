@@ -137,7 +137,8 @@ class Attractor:
     period : int
         ``n`` for a periodic attractor, else 0.
     state : ndarray
-        A representative state: the end state of the first cell that reached it.
+        A representative state, of the first cell that reached it: its shooting state when a periodic orbit was
+        shot (a point of the attractor), else its end state.
     shooting_state : ndarray or None
         The shooting state at forcing phase 0 (periodic and converged only).
     cycle : ndarray or None
@@ -506,7 +507,8 @@ def _assign(found: list[Attractor], outcome: Outcome, tol: float) -> int:
             found[k] = Attractor(a.index, a.label, a.period, a.state, a.shooting_state, a.cycle, a.stable,
                                  a.cells + 1)
             return a.index
-    found.append(Attractor(len(found), outcome.label, outcome.period, outcome.end_state, outcome.shooting_state,
+    on = outcome.end_state if outcome.shooting_state is None else outcome.shooting_state   # on the attractor
+    found.append(Attractor(len(found), outcome.label, outcome.period, on, outcome.shooting_state,
                            outcome.cycle, outcome.stable, 1))
     return len(found) - 1
 
