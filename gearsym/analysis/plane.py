@@ -59,7 +59,10 @@ MESH_QUANTITIES = ("dynamic_factor", "contact_loss", "regime")
 """The quantities of a gear train's meshes (a model without meshes has none)."""
 QUANTITIES = ("period", "lambda1", *MESH_QUANTITIES)
 MAX_POINTS = 1_000_000
-MAX_PERIODS = 10**7
+MAX_PERIODS = 10**8
+"""Forcing periods of a transient at most (as a bifurcation diagram's)."""
+MAX_RECORD = 10**6
+"""Recorded periods at most (as a bifurcation diagram's)."""
 
 
 @dataclass(frozen=True)
@@ -140,10 +143,10 @@ class PlaneSettings:
         problems = []
         if self.quantity not in QUANTITIES:
             problems.append(f"quantity = {self.quantity!r} is not one of {', '.join(QUANTITIES)}")
-        for name, lo in (("transient", 0), ("record", 2), ("max_period", 1)):
+        for name, lo, hi in (("transient", 0, MAX_PERIODS), ("record", 2, MAX_RECORD), ("max_period", 1, MAX_RECORD)):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, Integral) or not lo <= value <= MAX_PERIODS:
-                problems.append(f"{name} must be a whole number in [{lo}, {MAX_PERIODS}], not {value!r}")
+            if isinstance(value, bool) or not isinstance(value, Integral) or not lo <= value <= hi:
+                problems.append(f"{name} must be a whole number in [{lo}, {hi}], not {value!r}")
         if not problems and self.quantity == "lambda1" and self.record < 20:
             problems.append(f"record = {self.record}: lambda1 needs at least 20 recorded periods (one per block "
                             "of its error estimate)")

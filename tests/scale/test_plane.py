@@ -55,6 +55,14 @@ def test_plane_settings_are_checked():
         PlaneSettings(tol=0.0)
     with pytest.raises(SettingsError, match="start must be finite numbers"):
         PlaneSettings(start=(0.0, math.nan))
+    # the limits of a bifurcation diagram's settings (and of the command line's --transient and --record)
+    assert PlaneSettings(transient=10**8).transient == 10**8
+    with pytest.raises(SettingsError, match=r"transient must be a whole number in \[0, 100000000\], not 100000001"):
+        PlaneSettings(transient=10**8 + 1)
+    with pytest.raises(SettingsError, match=r"record must be a whole number in \[2, 1000000\], not 1000001"):
+        PlaneSettings(record=10**6 + 1)
+    with pytest.raises(SettingsError, match="stop_early must be True or False, not 1"):
+        PlaneSettings(stop_early=1)
 
 
 def test_a_linear_oscillator_is_period_one_with_lambda1_minus_zeta():
