@@ -1,5 +1,5 @@
 #!/bin/sh
-# Regenerates the figures of docs/chaos.md: several hours of one core (each command is also listed
+# Regenerates the figures of docs/chaos.md: about 12 minutes of one core (each command is also listed
 # in docs/chaos.md beside its figure). Run from the repository root:
 #   sh benchmarks/chaos_figures.sh [OUT_DIR]        (tables go to $TABLES, default /tmp)
 set -e
