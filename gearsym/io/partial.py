@@ -68,13 +68,29 @@ def _same(a: Any, b: Any) -> bool:
     return json.dumps(json_safe(a), sort_keys=True) == json.dumps(json_safe(b), sort_keys=True)
 
 
+_ABSENT = object()
+"""A key one definition has and the other has not (a table written before a setting existed)."""
+
+
 def _differences(there: Any, now: Any, path: str = "") -> list[tuple[str, Any, Any]]:
-    """``(key, there, now)`` of each leaf in which two definitions differ; a key under a table is dotted
-    (``sweep_settings.record``), so a changed setting is named, not the whole table it sits in."""
+    """``(key, there, now)`` of each leaf in which two definitions differ (``_ABSENT`` for a key one of them does
+    not have); a key under a table is dotted (``sweep_settings.record``), so a changed setting is named, not the
+    whole table it sits in."""
     if isinstance(there, dict) and isinstance(now, dict):
         return [d for k in sorted(set(there) | set(now), key=str)
-                for d in _differences(there.get(k), now.get(k), f"{path}.{k}" if path else str(k))]
+                for d in _differences(there.get(k, _ABSENT), now.get(k, _ABSENT), f"{path}.{k}" if path else str(k))]
+    if there is _ABSENT or now is _ABSENT:
+        return [(path, there, now)]
     return [] if _same(there, now) else [(path, there, now)]
+
+
+def _difference_text(key: str, there: Any, now: Any) -> str:
+    if there is _ABSENT:
+        return (f"{key} is not recorded there (a table from a gearsym without that setting), "
+                f"{dumps(now, indent=None)[:200]} now")
+    if now is _ABSENT:
+        return f"{key}: {dumps(there, indent=None)[:200]} there, no such setting now"
+    return f"{key}: {dumps(there, indent=None)[:200]} there, {dumps(now, indent=None)[:200]} now"
 
 
 @dataclass
@@ -180,8 +196,10 @@ class PartialTable:
         differ = _differences(found, self.definition)
         if differ:
             raise ResumeError([f"cannot resume from {self.path}: it was made by another run "
-                               f"({k}: {dumps(there, indent=None)[:200]} there, {dumps(now, indent=None)[:200]} now); "
-                               f"continue with that run's settings, or {AFRESH}" for k, there, now in differ])
+                               f"({_difference_text(k, there, now)}); "
+                               + (AFRESH if there is _ABSENT or now is _ABSENT
+                                  else f"continue with that run's settings, or {AFRESH}")
+                               for k, there, now in differ])
         salt = meta.get("row_salt")
         if not isinstance(salt, str) or not re.fullmatch(r"[0-9a-f]{32}", salt):
             raise ResumeError(f"cannot resume from {self.path}: its sidecar {self.sidecar} records no row digest "

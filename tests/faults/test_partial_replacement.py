@@ -130,3 +130,23 @@ def test_a_resumed_partial_table_that_is_a_hard_link_writes_its_rows_to_a_file_o
     again.close()
     assert other.read_bytes() == kept and os.stat(other).st_nlink == 1
     assert again.path.read_bytes() == kept + again.line([2, 3.5])
+
+
+def test_a_partial_table_from_before_a_setting_existed_is_refused_by_name(tmp_path):
+    """A definition key the table's sidecar does not have (written by a gearsym without that setting) is named as
+    missing there, not shown as null, and the advice is to start afresh; a changed value keeps its own words."""
+    from gearsym.errors import ResumeError
+
+    old = PartialTable(tmp_path / "t.csv", ["a", "b"], {"plane": {"record": 20}})
+    old.start({}, keep=False)
+    old.append([1, 2.5])
+    old.close()
+    newer = PartialTable(tmp_path / "t.csv", ["a", "b"], {"plane": {"record": 20, "stop_early": True}})
+    with pytest.raises(ResumeError, match=r"it was made by another run \(plane\.stop_early is not recorded there "
+                                          r"\(a table from a gearsym without that setting\), true now\); start "
+                                          r"afresh with --overwrite$"):
+        newer.resume(max_rows=10)
+    changed = PartialTable(tmp_path / "t.csv", ["a", "b"], {"plane": {"record": 24}})
+    with pytest.raises(ResumeError, match=r"\(plane\.record: 20 there, 24 now\); continue with that run's settings, "
+                                          r"or start afresh with --overwrite$"):
+        changed.resume(max_rows=10)
