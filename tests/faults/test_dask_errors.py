@@ -27,7 +27,7 @@ import dask  # noqa: E402 - after the check that the extra is there
 
 ROOT = Path(__file__).parents[2]
 MAP = ["map", "neither_shaft", "--x", "omega", "0.8", "2.4", "4", "--y", "zeta", "0.05", "0.15", "3",
-       "--transient", "1500", "--record", "30", "--max-period", "8"]
+       "--transient", "1500", "--record", "30", "--max-period", "8", "--full-transient"]   # long enough to kill
 TINY = ["map", "neither_shaft", "--x", "omega", "0.8", "2.4", "2", "--y", "zeta", "0.05", "0.05", "1",
         "--transient", "20", "--record", "10", "--max-period", "2"]
 TIMEOUT = "3"

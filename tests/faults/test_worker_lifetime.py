@@ -292,23 +292,24 @@ def test_a_map_whose_worker_crashes_keeps_its_points_and_resumes(tmp_path, capsy
 
 CRASHING_SWEEP = """
 import multiprocessing, os, signal, sys
+import gearsym.analysis.lanes as lanes
 import gearsym.analysis.sweep as sweep
 
-real = sweep.sweep_point
+real = sweep.point_of_samples
 
-def sweep_point(system, y0, **kwargs):
-    if abs(kwargs["value"] - 2.0) < 1e-9:   # the fourth of five points
+def point_of_samples(system, samples, **kwargs):   # one point at a time, and in lanes
+    if abs(system.params["omega"] - 2.4) < 1e-9:   # the last point: a task of its own (blocks of 8, 8, 1)
         os.kill(os.getpid(), signal.SIGSEGV)
-    return real(system, y0, **kwargs)
+    return real(system, samples, **kwargs)
 
 if __name__ == "__main__":
-    multiprocessing.set_start_method("fork")   # the workers inherit the patched module
-    sweep.sweep_point = sweep_point
+    multiprocessing.set_start_method("fork")   # the workers inherit the patched modules
+    sweep.point_of_samples = lanes.point_of_samples = point_of_samples
     from gearsym.cli.main import main
     sys.exit(main(sys.argv[1:]))
 """
 
-SWEEP = ["bifurcation", "neither_shaft", "--range", "0.8", "2.4", "--step", "0.4", "--fixed-start",
+SWEEP = ["bifurcation", "neither_shaft", "--range", "0.8", "2.4", "--step", "0.1", "--fixed-start",
          "--transient", "100", "--record", "8", "--max-period", "4", "--lyapunov-periods", "0", "--settle", "0",
          "--quiet"]
 
@@ -333,11 +334,11 @@ def test_a_fixed_start_diagram_whose_worker_crashes_saves_the_points_done(tmp_pa
     assert len(errors) == 1 and "Traceback" not in done.stderr
     got = sweep_rows(out)
     values = sorted({float(r["omega"]) for r in got})
-    others = {v for v in (float(r["omega"]) for r in sweep_rows(reference)) if abs(v - 2.0) > 1e-9}
-    assert values and set(values) <= others   # points done before the crash, not the one it crashed on
+    others = {v for v in (float(r["omega"]) for r in sweep_rows(reference)) if abs(v - 2.4) > 1e-9}
+    assert len(values) >= 8 and set(values) <= others   # a task done before the crash, not the one it crashed on
     assert errors[0].startswith("gearsym: error: a worker process (pid ")
-    assert errors[0].endswith(f"was killed by signal SIGSEGV while computing omega = 2; {len(values)} points done, "
-                              f"saved to {out}, {out.with_suffix('.json')}")
+    assert errors[0].endswith(f"was killed by signal SIGSEGV while computing omega = 2.4; {len(values)} points "
+                              f"done, saved to {out}, {out.with_suffix('.json')}")
     assert json.loads(out.with_suffix(".json").read_text())["complete"] is False
     assert got == [r for r in sweep_rows(reference) if float(r["omega"]) in values]   # the same numbers
 
