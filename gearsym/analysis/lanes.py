@@ -123,7 +123,7 @@ def periods_in_lanes(systems: Sequence[System], starts: Sequence, count: int, *,
                 if keep:
                     samples[k][done:done + m] = ends
                 else:
-                    windows[k] = np.concatenate([windows[k], ends])[-stop.window:]
+                    windows[k] = stop.slide(windows[k], ends)
             if (why := bound_problem(samples[k][done:done + m] if keep else f.y, bound,
                                      what.format(done=done + m))) is not None:
                 out[k] = why
@@ -151,15 +151,13 @@ def _stop_repeating(live: list[int], systems, ys, windows, out: list, stop: Earl
             stopping.setdefault(stop.extra(count=count, done=done, n=n), []).append(k)
         else:
             going.append(k)
-    where = "after {done} more periods of the transient, stopped after " + str(done)
     for more, group in stopping.items():
         ends = (periods_in_lanes([systems[k] for k in group], [ys[k] for k in group], more, per=per,
-                                 settings=settings, bound=bound, keep=True, what=where)
+                                 settings=settings, bound=bound, keep=True, what=stop.after_stop(done))
                 if more else [(ys[k], None, 0) for k in group])
         for k, end in zip(group, ends):
             out[k] = end if isinstance(end, Exception) else (
-                end[0], windows[k] if end[1] is None else np.concatenate([windows[k], end[1]])[-stop.window:],
-                done + more)
+                end[0], windows[k] if end[1] is None else stop.slide(windows[k], end[1]), done + more)
     return going
 
 

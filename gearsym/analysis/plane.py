@@ -264,7 +264,7 @@ def evaluate(system: System, settings: Settings, plane: PlaneSettings) -> tuple[
 
     One fixed-start point of :func:`gearsym.analysis.sweep.sweep_point`: the
     same transient, samples, exponent and motion label as a bifurcation
-    diagram's point, without the settle rule (every point costs the same).
+    diagram's point, without the settle rule.
     """
     forcing_period_of(system)  # an autonomous model is refused here, not labelled
     ss, cs = _sweep_settings(plane)

@@ -81,6 +81,16 @@ class EarlyStop:
             return 0
         return detect_period(window[-self.window:], tol=self.tol, max_period=self.max_period)
 
+    def slide(self, window: np.ndarray, ends: np.ndarray) -> np.ndarray:
+        """``window`` with the newer samples ``ends`` after it: the last ``window`` of them."""
+        return np.concatenate([window, ends])[-self.window:]
+
+    @staticmethod
+    def after_stop(done: int) -> str:
+        """How the bound's message says where the periods run after a stop at ``done`` were (``{done}``: those
+        periods)."""
+        return "after {done} more periods of the transient, stopped after " + str(done)
+
     def extra(self, *, count: int, done: int, n: int) -> int:
         """Periods more after a stop at ``done``, so that the samples end at the phase of the cycle where the
         record after ``count`` periods of transient would end."""
@@ -161,7 +171,7 @@ def run_transient(system: System, y, count: int, *, per: int, settings: Settings
             raise why
         if done >= count:
             break
-        window = np.concatenate([window, out.samples[1:]])[-stop.window:]
+        window = stop.slide(window, out.samples[1:])
         if stop.due(done, checked):
             checked = done
             if n := stop.period(window):
@@ -177,9 +187,9 @@ def stop_at(system: System, y, window: np.ndarray, stop: EarlyStop, *, count: in
     more = stop.extra(count=count, done=done, n=n)
     if not more:
         return y, done, window
-    where = "after {done} more periods of the transient, stopped after " + str(done)
-    y, ends = periods(system, y, more, per=per, settings=settings, bound=bound, keep=True, what=where)
-    return y, done + more, np.concatenate([window, ends])[-stop.window:]
+    y, ends = periods(system, y, more, per=per, settings=settings, bound=bound, keep=True,
+                      what=stop.after_stop(done))
+    return y, done + more, stop.slide(window, ends)
 
 
 __all__ = ["CHECK_EVERY", "STOP_MARGIN", "TRANSIENT", "Divergent", "EarlyStop", "bound_problem", "periods",

@@ -133,6 +133,13 @@ typedef struct {
     double *tab;
 } gs_ctx;
 
+/* A count of grid steps from opt[] (GS_OPT_RENORM, GS_OPT_RECORD_EVERY): v as an int when it is one in
+ * [1, INT_MAX], else none */
+static int gs_opt_steps(double v, int none)
+{
+    return v >= 1.0 && v <= 2147483647.0 ? (int)v : none;
+}
+
 static int gs_open(gs_ctx *c, const gs_model *m, const double *p, double t0, const double *y, int variational,
                    const double *opt, double *elog, int elog_cap, const int *side_in)
 {
@@ -146,9 +153,8 @@ static int gs_open(gs_ctx *c, const gs_model *m, const double *p, double t0, con
     c->saltation = opt[GS_OPT_SALTATION] != 0.0;
     c->budget = (int)opt[GS_OPT_EVENTS_PER_STEP];
     c->plain = opt[GS_OPT_PLAIN] != 0.0;
-    c->renorm = opt[GS_OPT_RENORM] >= 1.0 && opt[GS_OPT_RENORM] <= 2147483647.0 ? (int)opt[GS_OPT_RENORM] : 0;
-    c->rec_every = opt[GS_OPT_RECORD_EVERY] >= 1.0 && opt[GS_OPT_RECORD_EVERY] <= 2147483647.0
-                   ? (int)opt[GS_OPT_RECORD_EVERY] : 1;
+    c->renorm = gs_opt_steps(opt[GS_OPT_RENORM], 0);
+    c->rec_every = gs_opt_steps(opt[GS_OPT_RECORD_EVERY], 1);
     c->grazing_tol = opt[GS_OPT_GRAZING];
     c->elog = elog;
     c->elog_cap = elog ? elog_cap : 0;
@@ -1342,12 +1348,10 @@ int gs_rk4_lanes(const gs_model *m, int lanes, const double *t0, const double *t
     if (!m || !t0 || !t1 || !y || !p || !side || !opt || !info || lanes < 1 || p_stride < 0 || nsteps < 1
         || elog_cap < 0 || m->n_state < 1 || m->n_switching < 0)
         return -GS_BAD_ARGUMENTS;
-    const double r = opt[GS_OPT_RENORM];
-    const int renorm = r >= 1.0 && r <= 2147483647.0 ? (int)r : 0;
+    const int renorm = gs_opt_steps(opt[GS_OPT_RENORM], 0);
     const size_t n = (size_t)m->n_state, ns = m->n_switching > 0 ? (size_t)m->n_switching : 1;
     const size_t n_logs = renorm ? (size_t)(nsteps / renorm) : 0;
-    const double e = opt[GS_OPT_RECORD_EVERY];
-    const size_t rec_rows = (size_t)(nsteps / (e >= 1.0 && e <= 2147483647.0 ? (int)e : 1)) + 1;   /* per lane */
+    const size_t rec_rows = (size_t)(nsteps / gs_opt_steps(opt[GS_OPT_RECORD_EVERY], 1)) + 1;   /* per lane */
     int failed = 0;
 #ifdef GS_GLIDE
     if (!Phi && !(opt[GS_OPT_PLAIN] != 0.0)) {   /* state only: blocks of GS_LW lanes in lockstep */
