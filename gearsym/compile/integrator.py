@@ -46,6 +46,22 @@ def _every(problems: list[str], opt: np.ndarray, steps: int) -> int:
     return int(every)
 
 
+def _steps_and_options(problems: list[str], steps, options: Mapping[Opt, float]) -> tuple[int, np.ndarray, int, int]:
+    """``(steps, opt[], renorm, record stride)`` of a call, a problem added for a step count that is no whole number
+    in ``[1, MAX_STEPS]`` (then taken as 1, so that the arrays' checks can go on) and for an option not keyed by
+    :class:`~gearsym.abi.Opt`."""
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or not 1 <= steps <= MAX_STEPS:
+        problems.append(f"steps must be a whole number in [1, {MAX_STEPS}], not {steps!r}")
+        steps = 1
+    opt = np.zeros(len(Opt))
+    for key, value in options.items():
+        if not isinstance(key, Opt):
+            problems.append(f"options are keyed by gearsym.abi.Opt, not {key!r}")
+            continue
+        opt[key] = float(value)
+    return steps, opt, int(opt[Opt.RENORM]), _every(problems, opt, steps)
+
+
 def checked_call(library, *, method: str, steps: int, y, p, phi, record, logs, event_log, side,
                  options: Mapping[Opt, float], methods: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
     """Check the arrays of one call on ``library`` (its ``n_state``, ``n_param``, ``n_derived``, ``n_switching``)
@@ -59,16 +75,7 @@ def checked_call(library, *, method: str, steps: int, y, p, phi, record, logs, e
     problems = []
     if method not in methods:
         problems.append(f"method must be one of {', '.join(methods)}, not {method!r}")
-    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or not 1 <= steps <= MAX_STEPS:
-        problems.append(f"steps must be a whole number in [1, {MAX_STEPS}], not {steps!r}")
-        steps = 1
-    opt = np.zeros(len(Opt))
-    for key, value in options.items():
-        if not isinstance(key, Opt):
-            problems.append(f"options are keyed by gearsym.abi.Opt, not {key!r}")
-            continue
-        opt[key] = float(value)
-    renorm, every = int(opt[Opt.RENORM]), _every(problems, opt, steps)
+    steps, opt, renorm, every = _steps_and_options(problems, steps, options)
     n = library.n_state
     _array(problems, "y", y, (n,), optional=False)
     _array(problems, "p", p, (library.n_param + library.n_derived,), at_least=True, optional=False, written=False)
@@ -100,16 +107,7 @@ def checked_lanes(library, *, lanes: int, steps: int, t0, t1, y, p, p_stride: in
     if isinstance(lanes, bool) or not isinstance(lanes, (int, np.integer)) or not 1 <= lanes <= 2**20:
         problems.append(f"lanes must be a whole number in [1, 2**20], not {lanes!r}")
         lanes = 1
-    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or not 1 <= steps <= MAX_STEPS:
-        problems.append(f"steps must be a whole number in [1, {MAX_STEPS}], not {steps!r}")
-        steps = 1
-    opt = np.zeros(len(Opt))
-    for key, value in options.items():
-        if not isinstance(key, Opt):
-            problems.append(f"options are keyed by gearsym.abi.Opt, not {key!r}")
-            continue
-        opt[key] = float(value)
-    renorm, every = int(opt[Opt.RENORM]), _every(problems, opt, steps)
+    steps, opt, renorm, every = _steps_and_options(problems, steps, options)
     n, width = library.n_state, library.n_param + library.n_derived
     if p_stride not in (0, width) or isinstance(p_stride, bool):
         problems.append(f"p_stride must be 0 (one p for every lane) or {width}, not {p_stride!r}")
