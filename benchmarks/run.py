@@ -178,7 +178,8 @@ def carried_sweep(points: int) -> dict:
     """The up-sweep with the state carried from point to point (serial, ``gearsym.bifurcation_diagram``):
     500 + 100 periods per point, no further settling and no tangent run, so that every point integrates the
     same periods (a periodic point's exponent from its multipliers adds at most 16 variational periods)."""
-    from gearsym.analysis.sweep import SweepSettings, bifurcation_diagram
+    from gearsym.analysis.bifurcation import bifurcation_diagram
+    from gearsym.analysis.sweep import SweepSettings
     from gearsym.engine.settings import Settings
 
     system = bench_system()

@@ -65,7 +65,7 @@ _EXPORTS: dict[str, str] = {
     "simulate": "gearsym.engine.simulate",
     "Simulation": "gearsym.engine.simulate",
     "Events": "gearsym.engine.simulate",
-    "bifurcation_diagram": "gearsym.analysis.sweep",
+    "bifurcation_diagram": "gearsym.analysis.bifurcation",
     "SweepSettings": "gearsym.analysis.sweep",
     "SweepTable": "gearsym.analysis.sweep",
     "SweepPoint": "gearsym.analysis.sweep",

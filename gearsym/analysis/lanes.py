@@ -4,7 +4,7 @@ A basin map's cells and a parameter map's points each run a transient and
 record stroboscopic samples, in the same integrator calls whatever the
 point. :func:`periods_in_lanes` runs those calls for a block of points in one
 integrator call each, with the bound checked after each call as
-:func:`gearsym.analysis.sweep._periods` checks it, and returns for each point
+:func:`gearsym.analysis.transient.periods` checks it, and returns for each point
 what that function returns for it alone (the same calls, so the same bits),
 or the reason it stopped: a point that leaves the bound or fails does not stop
 the others.

@@ -65,7 +65,8 @@ def _bifurcation_cross(a) -> list[str]:
 
 def run_bifurcation(args) -> int:
     from gearsym.analysis.classify import ClassifySettings
-    from gearsym.analysis.sweep import SweepSettings, bifurcation_diagram
+    from gearsym.analysis.bifurcation import bifurcation_diagram
+    from gearsym.analysis.sweep import SweepSettings
     from gearsym.analysis.progress import limited
     from gearsym.cli.results import DeferredSignals, model_meta, run_limits, settings_dict, stop_meta
     from gearsym.engine.executor import Executor

@@ -195,7 +195,7 @@ def open_partial(args, system, model, meta: dict, *, settings, ss, cs):
 
 
 def point_writer(table, param: str, system, ss):
-    """``on_point`` of :func:`~gearsym.analysis.sweep.bifurcation_diagram`: a finished point's rows, appended."""
+    """``on_point`` of :func:`~gearsym.analysis.bifurcation.bifurcation_diagram`: a finished point's rows, appended."""
     from gearsym.analysis.sweep import SweepTable, table_meshes
 
     names, meshes = tuple(system.state_names), table_meshes(system, ss)

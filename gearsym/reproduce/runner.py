@@ -209,7 +209,8 @@ def _plot_or_note(plot, data, path, **kw) -> None:
 
 
 def _bifurcation(job, out, model, system) -> None:
-    from gearsym.analysis.sweep import SweepSettings, bifurcation_diagram
+    from gearsym.analysis.bifurcation import bifurcation_diagram
+    from gearsym.analysis.sweep import SweepSettings
     from gearsym.io.tables import write_table
     from gearsym.plot.bifurcation import plot_bifurcation
 

@@ -10,7 +10,8 @@ import pytest
 
 from gearsym.analysis.basins import BasinSettings, _cycle_distance, basins, settle
 from gearsym.analysis.shooting import shoot
-from gearsym.analysis.sweep import SweepSettings, bifurcation_diagram
+from gearsym.analysis.bifurcation import bifurcation_diagram
+from gearsym.analysis.sweep import SweepSettings
 from gearsym.cli.main import main
 from gearsym.engine.integrate import flow
 from gearsym.errors import SettingsError

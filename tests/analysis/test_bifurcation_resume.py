@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from gearsym.analysis import sweep as sweep_module
+from gearsym.analysis import bifurcation as bifurcation_module
 from gearsym.analysis.classify import Motion
 from gearsym.analysis.sweep import SweepPoint, SweepTable, parameter_values
 from gearsym.build import load_system
@@ -28,7 +28,7 @@ def computed(monkeypatch):
     """The values whose points are computed (the fixed-start tasks of this process: one point, or a block of them
     in lanes)."""
     calls = []
-    real, real_block = sweep_module.fixed_start_task, sweep_module.fixed_start_block
+    real, real_block = bifurcation_module.fixed_start_task, bifurcation_module.fixed_start_block
 
     def task(t):
         calls.append(t.value)
@@ -38,8 +38,8 @@ def computed(monkeypatch):
         calls.extend(t.value for t in ts)
         return real_block(ts)
 
-    monkeypatch.setattr(sweep_module, "fixed_start_task", task)
-    monkeypatch.setattr(sweep_module, "fixed_start_block", block)
+    monkeypatch.setattr(bifurcation_module, "fixed_start_task", task)
+    monkeypatch.setattr(bifurcation_module, "fixed_start_block", block)
     return calls
 
 
@@ -147,7 +147,8 @@ def test_the_rows_of_every_kind_of_point_make_the_same_point_again():
 
 
 def test_earlier_points_are_for_fixed_start_and_must_be_values_of_the_range():
-    from gearsym.analysis.sweep import SweepSettings, bifurcation_diagram
+    from gearsym.analysis.bifurcation import bifurcation_diagram
+    from gearsym.analysis.sweep import SweepSettings
     from gearsym.errors import SettingsError
 
     system = load_system(GATE)

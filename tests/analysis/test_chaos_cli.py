@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from gearsym.analysis import lyapunov as lyapunov_module
-from gearsym.analysis import sweep as sweep_module
+from gearsym.analysis import bifurcation as bifurcation_module
 from gearsym.cli.main import main
 from tests.scenarios import ODE
 
@@ -92,14 +92,14 @@ def test_an_autonomous_model_has_no_bifurcation_diagram(capsys):
 
 def test_ctrl_c_saves_the_finished_points(tmp_path, capsys, monkeypatch):
     calls = []
-    real = sweep_module.sweep_point
+    real = bifurcation_module.sweep_point
 
     def interrupted_on_the_third(*args, **kwargs):
         calls.append(1)
         if len(calls) == 3:
             raise KeyboardInterrupt
         return real(*args, **kwargs)
-    monkeypatch.setattr(sweep_module, "sweep_point", interrupted_on_the_third)
+    monkeypatch.setattr(bifurcation_module, "sweep_point", interrupted_on_the_third)
     out = tmp_path / "x.csv"
     assert main(["bifurcation", GATE, "--range", "0.5", "1.5", "--step", "0.25", *QUICK, "--out", str(out)]) == 130
     err = capsys.readouterr().err

@@ -27,7 +27,8 @@ from gearsym.analysis.gear_quantities import REGIMES, MeshSummary, orbit_quantit
 from gearsym.analysis.plane import Axis, PlaneSettings, parameter_plane
 from gearsym.analysis.shooting import PeriodicOrbit, shoot
 from gearsym.analysis.spectra import TimeSeriesSettings, timeseries
-from gearsym.analysis.sweep import SweepSettings, bifurcation_diagram
+from gearsym.analysis.bifurcation import bifurcation_diagram
+from gearsym.analysis.sweep import SweepSettings
 from gearsym.cli.main import main
 from gearsym.errors import NoMeshError
 from tests.scenarios import gear, ode

@@ -157,7 +157,8 @@ def test_a_fixed_start_bifurcation_diagram_in_lanes_is_the_scalar_one():
     per point, point by point to the bit (labels, reasons, samples, exponents), with transients that stop early
     at different checks and one that never repeats."""
     from gearsym.analysis.classify import ClassifySettings
-    from gearsym.analysis.sweep import SweepSettings, bifurcation_diagram
+    from gearsym.analysis.bifurcation import bifurcation_diagram
+    from gearsym.analysis.sweep import SweepSettings
 
     system = ode("deadzone_oscillator").with_params(F=0.3, zeta=0.02)
     ss = SweepSettings(transient=200, record=32, lyapunov_periods=40, settle=0, mesh_quantities=False)

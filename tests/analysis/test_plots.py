@@ -8,7 +8,8 @@ from matplotlib.colors import to_rgba
 from gearsym.analysis.continuation import Branch, BranchPoint
 from gearsym.analysis.poincare import PoincareSettings, poincare
 from gearsym.analysis.spectra import TimeSeriesSettings, timeseries
-from gearsym.analysis.sweep import SweepSettings, bifurcation_diagram
+from gearsym.analysis.bifurcation import bifurcation_diagram
+from gearsym.analysis.sweep import SweepSettings
 from gearsym.errors import OutputError
 from gearsym.plot.bifurcation import plot_bifurcation
 from gearsym.plot.poincare import plot_poincare

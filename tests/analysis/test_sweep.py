@@ -7,10 +7,12 @@ import math
 import numpy as np
 import pytest
 
+from gearsym.analysis import bifurcation as bifurcation_module
 from gearsym.analysis import sweep as sweep_module
 from gearsym.analysis.classify import ClassifySettings
 from gearsym.analysis.shooting import shoot
-from gearsym.analysis.sweep import SweepSettings, bifurcation_diagram, parameter_values
+from gearsym.analysis.bifurcation import bifurcation_diagram
+from gearsym.analysis.sweep import SweepSettings, parameter_values
 from gearsym.engine.settings import Settings
 from gearsym.cli.chaos import ModelRef
 from gearsym.engine.executor import Executor
@@ -111,7 +113,7 @@ def test_fixed_start_on_two_worker_processes_equals_one_process():
 
 
 def test_fixed_start_on_several_workers_refuses_a_system_that_does_not_pickle(monkeypatch):
-    monkeypatch.setattr(sweep_module, "_picklable", lambda value: False)
+    monkeypatch.setattr(bifurcation_module, "_picklable", lambda value: False)
     with pytest.raises(SettingsError, match="needs a System that pickles, or a picklable source"):
         bifurcation_diagram(ode("gate_oscillator"), start=0.8, stop=1.2, step=0.2, ss=QUICK, fixed_start=True,
                             executor=Executor(workers=2))
@@ -119,14 +121,14 @@ def test_fixed_start_on_several_workers_refuses_a_system_that_does_not_pickle(mo
 
 def test_ctrl_c_keeps_the_points_finished(monkeypatch):
     calls = []
-    real = sweep_module.sweep_point
+    real = bifurcation_module.sweep_point
 
     def interrupted_on_the_third(*args, **kwargs):
         calls.append(1)
         if len(calls) == 3:
             raise KeyboardInterrupt
         return real(*args, **kwargs)
-    monkeypatch.setattr(sweep_module, "sweep_point", interrupted_on_the_third)
+    monkeypatch.setattr(bifurcation_module, "sweep_point", interrupted_on_the_third)
     with pytest.raises(Interrupted, match="2 of 5 points done") as err:
         bifurcation_diagram(ode("gate_oscillator"), start=0.5, stop=1.3, step=0.2, ss=QUICK)
     partial = err.value.partial

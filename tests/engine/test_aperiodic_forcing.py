@@ -9,7 +9,8 @@ import pytest
 
 import gearsym
 from gearsym.analysis.shooting import forcing_period_of, shoot
-from gearsym.analysis.sweep import SweepSettings, bifurcation_diagram
+from gearsym.analysis.bifurcation import bifurcation_diagram
+from gearsym.analysis.sweep import SweepSettings
 from gearsym.engine.integrate import flow
 from gearsym.engine.simulate import periodic_flow
 from gearsym.errors import AperiodicForcingError

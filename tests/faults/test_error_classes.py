@@ -22,7 +22,8 @@ from gearsym.analysis.continuation import ContinuationSettings, resonance_curve
 from gearsym.analysis.lyapunov import LyapunovSettings
 from gearsym.analysis.poincare import PoincareSettings
 from gearsym.analysis.shooting import shoot
-from gearsym.analysis.sweep import SweepSettings, bifurcation_diagram
+from gearsym.analysis.bifurcation import bifurcation_diagram
+from gearsym.analysis.sweep import SweepSettings
 from gearsym.engine.settings import Settings
 
 ROOT = Path(__file__).parents[2]
