@@ -49,7 +49,8 @@ RESULTS = Path(__file__).with_name("results-mutants.json")
 TIMEOUT = 900   # seconds per defect: a run that hangs counts as killed (a defect that hangs the engine is caught)
 
 C, ORACLE = "templates/c/integrate.c", "gearsym/compile/oracle.py"
-PRINTERS, KERNEL, MODEL_C = "gearsym/codegen/printers.py", "gearsym/codegen/kernel.py", "templates/c/model.c.j2"
+PRINTERS, MODEL_C = "gearsym/codegen/printers.py", "templates/c/model.c.j2"
+KERNEL = "gearsym/codegen/kernel_stages.py"   # the stages of build_kernel (the Jacobian, dh/dt)
 
 # The test selections, cheapest and most sensitive first (pytest stops at the first failure).
 SALTATION = ("tests/engine/test_saltation_references.py", "tests/engine/test_hybrid_core.py")
