@@ -18,6 +18,7 @@ from gearsym.codegen.kernel import HARMONIC_BUDGET, HARMONIC_TABLE, Harmonics
 
 
 def _cse(exprs, prefix):
+    """The temporaries ``(name, expression)`` of ``exprs``, named ``<prefix>0, ...``, and ``exprs`` over them."""
     temps, reduced = sp.cse(list(exprs), symbols=sp.numbered_symbols(prefix, real=True),
                             optimizations="basic", order="none")
     return [(str(s), e) for s, e in temps], reduced
