@@ -153,19 +153,17 @@ DEFECTS: tuple[Defect, ...] = (
     _c("glide_stale_first_stage", "glide", "        if (look) break;\n        memcpy(Y, Yn, sizeof Y);\n"
        "        memcpy(F[0], F[4], sizeof F[0]);", "        if (look) break;\n        memcpy(Y, Yn, sizeof Y);\n"
        "        memcpy(F[0], F[3], sizeof F[0]);", GLIDE + EVENTS),
-    _c("lanes_stale_first_stage", "glide", "            if (stop) break;\n        }\n        memcpy(Y, Yn, sizeof Y);\n"
-       "        memcpy(F[0], F[4], sizeof F[0]);", "            if (stop) break;\n        }\n"
-       "        memcpy(Y, Yn, sizeof Y);\n        memcpy(F[0], F[3], sizeof F[0]);", LANES),
+    _c("lanes_stale_first_stage", "glide", "        memcpy(F[0], F[4], sizeof F[0]);\n        memcpy(hA, hB, sizeof hA);\n"
+       "        memcpy(rA, rB, sizeof rA);\n        if (recording)", "        memcpy(F[0], F[3], sizeof F[0]);\n"
+       "        memcpy(hA, hB, sizeof hA);\n        memcpy(rA, rB, sizeof rA);\n        if (recording)", LANES),
     _c("glide_ignores_surfaces", "glide", "look |= gs_needs_look(c->side[i], locate, hA[i], hB[i], rA[i], rB[i], h);",
        "look |= 0 * gs_needs_look(c->side[i], locate, hA[i], hB[i], rA[i], rB[i], h);", GLIDE + EVENTS),
     _c("glide_keeps_old_rates", "glide", "        if (look) break;\n        memcpy(Y, Yn, sizeof Y);\n"
        "        memcpy(F[0], F[4], sizeof F[0]);\n        memcpy(hA, hB, sizeof hA);\n        memcpy(rA, rB, sizeof rA);",
        "        if (look) break;\n        memcpy(Y, Yn, sizeof Y);\n        memcpy(F[0], F[4], sizeof F[0]);\n"
        "        memcpy(hA, hB, sizeof hA);", GLIDE + EVENTS),
-    _c("lanes_keep_old_distances", "glide", "            if (stop) break;\n        }\n        memcpy(Y, Yn, sizeof Y);\n"
-       "        memcpy(F[0], F[4], sizeof F[0]);\n        memcpy(hA, hB, sizeof hA);",
-       "            if (stop) break;\n        }\n        memcpy(Y, Yn, sizeof Y);\n"
-       "        memcpy(F[0], F[4], sizeof F[0]);", LANES),
+    _c("lanes_keep_old_distances", "glide", "        memcpy(hA, hB, sizeof hA);\n        memcpy(rA, rB, sizeof rA);\n"
+       "        if (recording)", "        memcpy(rA, rB, sizeof rA);\n        if (recording)", LANES),
     # --- the Python backend's integrator (the independent oracle)
     _py("py_salt_rate_plus", "saltation", "phi = phi + np.outer((f_plus - f_minus) / rate_minus, normal @ phi)",
         "phi = phi + np.outer((f_plus - f_minus) / rate_plus, normal @ phi)", SALTATION),
