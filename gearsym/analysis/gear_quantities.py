@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gearsym.compile.system import System
-from gearsym.engine.integrate import flow
+from gearsym.engine.integrate import flow, steps_for
 from gearsym.engine.settings import Settings
 from gearsym.errors import IntegrationError, ParameterError, SettingsError
 
@@ -142,7 +142,9 @@ def run_quantities(system: System, y0, t0: float, t1: float, *, steps: int | Non
     t0, t1 : float
         The span (an orbit: one period).
     steps : int, optional
-        Grid steps over the span; default ``settings.steps`` per forcing period.
+        Grid steps over the span; default ``settings.steps`` per reference period (one period of the first
+        mesh: a common period of ``Q`` of them gets ``Q`` times as many), as :func:`~gearsym.engine.integrate.steps_for`;
+        ``settings.steps`` over the span for an autonomous model.
     settings : Settings
 
     Raises
@@ -155,9 +157,8 @@ def run_quantities(system: System, y0, t0: float, t1: float, *, steps: int | Non
     system.require_meshes("impact regime")
     if not isinstance(settings, Settings):
         raise SettingsError(f"settings must be a gearsym Settings value, not {settings!r}")
-    if steps is None:
-        period = system.forcing_period or (t1 - t0)
-        steps = settings.steps * max(1, int(round((t1 - t0) / period)))
+    if steps is None:   # settings.steps per reference period, as the orbit was shot (a common period of Q has Q x)
+        steps = steps_for(system, t1 - t0, settings) if system.reference_period else settings.steps
     run = flow(system, y0, t0, t1, steps=steps, settings=settings, record=True, log_events=LOG_ROWS)
     if run.events > LOG_ROWS:   # every crossing is counted: again, with a row for each (the count is known now)
         run = flow(system, y0, t0, t1, steps=steps, settings=settings, record=True, log_events=run.events)

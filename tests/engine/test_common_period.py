@@ -17,6 +17,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import gearsym
+from gearsym.analysis.gear_quantities import orbit_quantities
 from gearsym.analysis.shooting import forcing_period_of, shoot
 from gearsym.errors import AperiodicForcingError
 from gearsym.periods import MAX_COMMON_MULTIPLE, RATIO_ULPS, common_multiple, ratio_fraction
@@ -146,6 +147,24 @@ def test_periodic_two_stage_is_a_fixed_point_of_scipy_over_five_periods(two_stag
 def test_the_floquet_multipliers_of_two_stage_equal_a_finite_difference_monodromy(two_stage, orbit):
     M = _fd_monodromy(two_stage, orbit.state, orbit.period)
     _matched(orbit.multipliers, np.linalg.eigvals(M), 1e-6)
+
+
+def test_the_mesh_quantities_of_two_stage_are_measured_at_the_resolution_of_every_reference_period(two_stage, orbit):
+    # an orbit of Q = 5 reference periods is measured with settings.steps steps in each of them, as it was shot;
+    # measured with settings.steps over the whole common period (12.8 steps a mesh period at 64), the largest
+    # mesh force was 4e-3 off
+    settings = gearsym.Settings(steps=64)
+    run = orbit_quantities(two_stage, orbit, settings=settings)
+    assert len(run.times) == 5 * 64 + 1
+    python = gearsym.load_system("two_stage", backend="python")   # scipy on the generated Python right-hand side
+    path = solve_ivp(lambda t, y: python.rhs(t, y), (0.0, orbit.period), orbit.state, method="DOP853", rtol=1e-11,
+                     atol=1e-12, dense_output=True)
+    ts = np.linspace(0.0, orbit.period, 20001)
+    forces = np.array([two_stage.mesh_state(t, y)[0] for t, y in zip(ts, path.sol(ts).T)])
+    for j, mesh in enumerate(run.meshes):
+        assert mesh.regime == "no-impact"
+        assert mesh.max_force == pytest.approx(forces[:, j].max(), rel=1e-4)
+        assert mesh.min_force == pytest.approx(forces[:, j].min(), rel=1e-4)
 
 
 def test_a_ratio_parameter_change_recomputes_the_common_period(two_stage):
