@@ -56,8 +56,11 @@ def _bifurcation_cross(a) -> list[str]:
         problems.append("--workers needs --fixed-start (in a sweep each point starts from the one before)")
     problems += o.record_covers(a)
     span = abs(a.range[1] - a.range[0])
-    if a.step > span:
-        problems.append(f"--step {a.step:g} is larger than the range {span:g}")
+    if a.step > span:   # by the sweep's own rule, which counts the end within rounding (0.05 to 0.06 by 0.01)
+        from gearsym.analysis.sweep import parameter_values
+
+        if len(parameter_values(a.range[0], a.range[1], a.step)) < 2:
+            problems.append(f"--step {a.step:g} is larger than the range {span:g}")
     elif span / a.step > 10**6:
         problems.append(f"--range and --step give {span / a.step:.3g} points, more than 1e6")
     return problems
@@ -108,14 +111,14 @@ def run_bifurcation(args) -> int:
     with DeferredSignals() as deferred:
         _summarise_sweep(table)
         meta |= {"complete": interrupted is None} | stop_meta(limits)
-        written = _save_sweep(table, args, meta, coordinate, model.title, scales=scales,
+        written = _save_sweep(table, args, meta, coordinate, model.title, scales=scales, system=system,
                               partial=partial if interrupted is None else None) if table.points else []
     if partial is not None and interrupted is not None:
         say(f"{partial.path} keeps the points done; continue with the same command and --resume", err=True)
     return _finish(interrupted, written, f"{len(table.points)} points", deferred, limits=limits)
 
 
-def _save_sweep(table, args, meta, coordinate, title, *, scales=None, partial=None) -> list:
+def _save_sweep(table, args, meta, coordinate, title, *, scales=None, partial=None, system=None) -> list:
     """Write ``--out`` (through the partial table's :meth:`~gearsym.io.partial.PartialTable.finish` when there is
     one, which then removes it) and ``--plot``; with ``scales`` (``--units physical``) both in physical units (the
     partial table stays in the model's: :func:`~gearsym.cli.results.in_units`)."""
@@ -140,7 +143,7 @@ def _save_sweep(table, args, meta, coordinate, title, *, scales=None, partial=No
 
     columns, rows, extra = in_units(table.columns(), table.iter_rows(), scales, params={table.param: table.param},
                                     forces=[f"{MESH_COLUMNS[0]}_{m}" for m in table.meshes],
-                                    rates=("lambda1", "lambda1_error"))
+                                    rates=("lambda1", "lambda1_error"), system=system)
     writers = []
     if partial is not None:
         writers.append(lambda: partial.finish(list(rows), meta | extra, columns=columns))

@@ -299,7 +299,8 @@ def run_resonance(args) -> int:
         written = []
         if points and (interrupted is None or args.out or args.plot):
             written = save_curve(branches, out=args.out, plot=args.plot, state_names=system.state_names,
-                                 param=args.param, meta=meta, scales=scales, **o.figure(args, model.title))
+                                 param=args.param, meta=meta, scales=scales, system=system,
+                                 **o.figure(args, model.title))
     if interrupted is not None:
         where = f"saved to {', '.join(str(p) for p in written)}" if written else (
             "nothing saved (no --out or --plot)" if points else "nothing to save")

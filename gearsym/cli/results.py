@@ -59,10 +59,11 @@ def model_meta(model, argv: Sequence[str], options: dict | None) -> dict[str, An
 
 def save_curve(branches, *, out: Path | None, plot: Path | None, state_names: Sequence[str], param: str,
                title: str, meta: dict[str, Any], scales: dict[str, float] | None = None,
-               size: tuple[float, float] | None = None, style: str = "paper") -> list[Path]:
+               size: tuple[float, float] | None = None, style: str = "paper", system=None) -> list[Path]:
     """Write the branch table (with its sidecar, or as ``X.mat``) and the figure, those asked for; return the paths
     written. With ``scales`` (``--units physical``) the table and the figure are in physical units
-    (:func:`in_units`). ``title``, ``size``, ``style``: the figure's options (:func:`gearsym.cli.options.figure`)."""
+    (:func:`in_units`; ``system`` gives the fixed frequency of a curve in another parameter). ``title``, ``size``,
+    ``style``: the figure's options (:func:`gearsym.cli.options.figure`)."""
     from gearsym.io.atomic import write_each
     from gearsym.io.export import write_result
     from gearsym.io.tables import MESH_COLUMNS, branch_columns, branch_ends, branch_meshes, branch_rows
@@ -76,7 +77,8 @@ def save_curve(branches, *, out: Path | None, plot: Path | None, state_names: Se
     def table() -> tuple[Path, ...]:
         meshes = branch_meshes(branches)
         columns, rows, extra = in_units(branch_columns(param, state_names, meshes), branch_rows(branches), scales,
-                                        params={param: param}, forces=[f"{MESH_COLUMNS[0]}_{m}" for m in meshes])
+                                        params={param: param}, forces=[f"{MESH_COLUMNS[0]}_{m}" for m in meshes],
+                                        system=system)
         return write_result(out, columns, rows, meta | extra | {"param": param, "branches": branch_ends(branches)})
 
     writers = []
@@ -88,19 +90,28 @@ def save_curve(branches, *, out: Path | None, plot: Path | None, state_names: Se
 
 
 def in_units(columns: list[str], rows, scales: dict[str, float] | None, *, params: dict[str, str], forces=(),
-             rates=()):
+             rates=(), system=None):
     """A table's ``(columns, rows, meta)`` as ``--units`` asks: unchanged with ``scales`` ``None``; else
     :func:`~gearsym.analysis.gear_quantities.table_in_units` (the columns that ``params`` maps to the frequency
     parameter get Hz and rpm columns, ``forces`` in N, ``rates`` in 1/s), and the sidecar's ``units``,
-    ``column_units`` and ``physical``."""
-    from gearsym.analysis.gear_quantities import FREQUENCY, table_in_units
+    ``column_units`` and ``physical``.
+
+    ``physical`` holds the ``scales`` and, as ``periodic --json`` gives them, the frequency in Hz and rpm where it
+    is no column: when the table varies no frequency, the run's fixed ``omega`` of ``system`` (``omega``,
+    ``omega_hz``, and ``omega_rpm`` with ``rpm_of``); ``rpm_missing`` says why a model has no rpm."""
+    from gearsym.analysis.gear_quantities import FREQUENCY, RPM_MISSING, physical_frequency, table_in_units
 
     if scales is None:
         return columns, rows, {}
     frequencies = [c for c, name in params.items() if name == FREQUENCY]
     columns, rows, units = table_in_units(columns, rows, scales, frequencies=frequencies, forces=forces,
                                           rates=rates)
-    return columns, rows, {"units": "physical", "column_units": units, "physical": {"scales": dict(scales)}}
+    physical = {"scales": dict(scales)}
+    if not frequencies and system is not None and FREQUENCY in system.params:
+        physical |= {FREQUENCY: float(system.params[FREQUENCY])} | physical_frequency(system, scales)
+    elif "rpm" not in scales:
+        physical["rpm_missing"] = RPM_MISSING
+    return columns, rows, {"units": "physical", "column_units": units, "physical": physical}
 
 
 def figure_axis(branches, param: str, scales: dict[str, float] | None):

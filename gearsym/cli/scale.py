@@ -271,7 +271,8 @@ def _report(points, x, y, args, model, system, *, table, meta, scales=None) -> i
             model_columns = list(table.columns)
             columns, rows, extra = in_units(model_columns, [_row(p) for p in points], scales,
                                             params={model_columns[3]: x.param, model_columns[4]: y.param},
-                                            rates=[model_columns[5]] if args.quantity == "lambda1" else [])
+                                            rates=[model_columns[5]] if args.quantity == "lambda1" else [],
+                                            system=system)
             writers.append(lambda: table.finish(list(rows), meta | extra | {"complete": True}, columns=columns))
         if args.plot is not None:
             writers.append(lambda: [_plot(points, x, y, args, model, scales)])

@@ -85,6 +85,17 @@ def test_bifurcation_refuses_bad_arguments_before_computing(tmp_path, capsys, mo
     assert list(tmp_path.iterdir()) == []
 
 
+def test_a_step_equal_to_the_range_within_rounding_gives_its_two_ends(tmp_path, capsys):
+    # 0.06 - 0.05 is 0.009999999999999995 in doubles: the sweep's own rule counts the end within rounding, and the
+    # command's check agrees with it (it refused this range, "--step 0.01 is larger than the range 0.01")
+    out = tmp_path / "b.csv"
+    assert main(["bifurcation", GATE, "--range", "0.05", "0.06", "--step", "0.01", *QUICK, "--out", str(out)]) == 0, \
+        capsys.readouterr().err
+    assert sorted({float(r["omega"]) for r in rows_of(out)}) == pytest.approx([0.05, 0.06], rel=1e-12)
+    assert main(["bifurcation", GATE, "--range", "0.05", "0.06", "--step", "0.0100001", *QUICK]) == 2
+    assert "--step 0.0100001 is larger than the range 0.01" in capsys.readouterr().err
+
+
 def test_an_autonomous_model_has_no_bifurcation_diagram(capsys):
     assert main(["bifurcation", LORENZ, "--param", "rho", "--range", "20", "30", "--step", "5"]) == 2
     assert "no forcing period" in capsys.readouterr().err

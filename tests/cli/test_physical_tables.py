@@ -68,6 +68,27 @@ def test_a_physical_map_is_the_dimensionless_one_times_the_scales(tmp_path):
     _check(a, b, meta, _scales("kahraman_sdof"), hz=("omega",), rates=("lambda1",))
 
 
+@pytest.mark.parametrize("command", [
+    ["map", "kahraman_sdof", "--x", "zeta", "0.05", "0.1", "2", "--y", "Fm", "0.1", "0.1", "1", "--transient", "2",
+     "--record", "8", "--max-period", "4", "--steps", "64", "--quiet"],
+    ["bifurcation", "kahraman_sdof", "--param", "zeta", "--range", "0.05", "0.1", "--step", "0.05", "--transient",
+     "2", "--record", "8", "--max-period", "4", "--lyapunov-periods", "0", "--settle", "0", "--steps", "64",
+     "--quiet"],
+])
+def test_a_physical_table_that_varies_no_frequency_gives_its_fixed_frequency_in_the_sidecar(tmp_path, command):
+    # omega is no column, so there is no omega_hz column; the sidecar's physical block gives the run's fixed omega
+    # in Hz, as periodic --json does, and says why there is no rpm
+    out = tmp_path / "t.csv"
+    assert main([*command, "--set", "omega=0.8", "--units", "physical", "--out", str(out)]) == 0
+    rows, _ = read_table(out)
+    assert rows and not any(c.startswith("omega") for c in rows[0])
+    physical = json.loads(out.with_suffix(".json").read_text(encoding="utf-8"))["physical"]
+    sc = _scales("kahraman_sdof")
+    assert physical["omega"] == 0.8
+    assert physical["omega_hz"] == pytest.approx(0.8 / sc["time"] / (2 * math.pi), rel=1e-12)
+    assert "omega_rpm" not in physical and "operating.rpm_of" in physical["rpm_missing"]
+
+
 @pytest.mark.slow   # a continuation, and a second model: seconds each
 def test_a_physical_resonance_curve_is_the_dimensionless_one_times_the_scales(tmp_path):
     a, b, meta = _both(tmp_path, RESONANCE)
