@@ -178,6 +178,10 @@ def add_periodic(sub) -> None:
     p.set_defaults(run=run_periodic)
 
 
+MODEL_UNIT_FIELDS = ("period", "state", "amplitude", "residual", "params", "monodromy")
+"""The fields of ``periodic --json`` that are in the model's units whatever ``--units`` is (``field_units``)."""
+
+
 def run_periodic(args) -> int:
     from gearsym.analysis.shooting import shoot
     from gearsym.engine.integrate import Settings
@@ -203,9 +207,17 @@ def run_periodic(args) -> int:
                                            for j, m in enumerate(system.mesh_names)},
                                 "units": {"t": "model" if scales is None else "s",
                                           "forces": "model" if scales is None else "N"}}
+    # which fields --units converts: the orbit's own fields (and mesh_span) stay in the model's units, so that they
+    # read back as the PeriodicOrbit; their physical values are in the physical block (period_s, mesh_span_s)
+    data["field_units"] = {key: "model" for key in (*MODEL_UNIT_FIELDS, "mesh_span") if key in data} | {
+        key: "model" if scales is None else f"physical ({where})"
+        for key, where in (("meshes", "each mesh's units"), ("mesh_history", "mesh_history.units")) if key in data}
     if scales is not None:
         data["physical"] = {"scales": scales, "period_s": orbit.period * scales["time"]} | physical_frequency(
             system, scales)
+        if "mesh_span" in data:
+            data["physical"]["mesh_span_s"] = [t * scales["time"] for t in data["mesh_span"]]
+        data["field_units"]["physical"] = "SI (s, Hz, rpm)"
     if args.json:
         from gearsym.io.tables import dumps
 

@@ -58,6 +58,13 @@ def test_a_physical_run_is_the_dimensionless_run_times_the_scales(name):
     # the file's mesh frequency is omega times omega_ref
     assert b["physical"]["omega_hz"] == pytest.approx(sc["mesh_frequency"] / (2 * math.pi), rel=1e-12)
     assert b["physical"]["period_s"] == pytest.approx(a["period"] * sc["time"], rel=1e-12)
+    # the orbit's own fields stay in the model's units (they read back as the orbit), and field_units says so;
+    # the span the mesh quantities are over is in s in the physical block
+    assert b["period"] == a["period"] and b["mesh_span"] == a["mesh_span"]
+    for key in ("period", "state", "params", "monodromy", "mesh_span"):
+        assert a["field_units"][key] == b["field_units"][key] == "model", key
+    assert a["field_units"]["meshes"] == "model" and b["field_units"]["meshes"].startswith("physical")
+    assert b["physical"]["mesh_span_s"] == pytest.approx([t * sc["time"] for t in a["mesh_span"]], rel=1e-12)
     m, p = a["meshes"][0], b["meshes"][0]
     assert p["units"] == {"force": "N", "dte": "um", "impact_velocity": "m/s"}
     for key in ("max_force", "min_force", "static_force"):
