@@ -209,3 +209,25 @@ def test_an_option_left_out_takes_the_analysis_default(tmp_path):
                               "2", "--record", "40"])
     v.check(args)
     assert o.given(args, "transient", "record") == {"record": 40} and o.resolved(args, "transient") == 300
+
+
+# --- blanks around numbers ------------------------------------------------------------------------
+
+def test_every_number_option_reads_a_number_with_blanks_around_it_as_the_number_itself():
+    # `--regime-probes " 3"` is 3, as `--steps " 64"` is 64: a number's surrounding blanks are no part of it, in
+    # every option of every command (names and choices are taken as written: `--param " zeta"` is no parameter)
+    checked = 0
+    for name, parser in commands().items():
+        actions = {a.dest: a for a in parser._actions}
+        for dest, label, rule in parser.get_default("_rules") or ():
+            if actions[dest].nargs is not None or getattr(rule, "outputs", None) is not None:
+                continue
+            for raw in ("3", "0.5", "-1"):
+                if not _accepts(rule, raw) or not isinstance(rule(raw), (int, float)):   # a number rule
+                    continue
+                for spaced in (f" {raw}", f"{raw} ", f"\t{raw}\n"):
+                    assert _accepts(rule, spaced) and rule(spaced) == rule(raw), (name, label, spaced)
+                    checked += 1
+    assert checked > 100
+    assert o.RANGE.rule([" 0.5", "0.6 "]) == (0.5, 0.6)
+    assert v.numbers(" 1.1, 0 ") == (1.1, 0.0)
