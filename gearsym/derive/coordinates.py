@@ -98,7 +98,10 @@ def coordinate_plan(cat: Catalogue) -> CoordinatePlan:
     """Choose the independent coordinates of ``cat.train`` by the rule of this module."""
     rows = element_rows(cat)
     names = [i.name for i in cat.train.inertias]
-    if len(rows) == len(names) - 1:
+    # an open chain of pair meshes and shafts between two inertias; a planetary set's meshes (their carrier, a held
+    # member) and a support are never one, even with one planet, where the rows are as many as a chain's
+    chain = all(m.kind == "pair" for m in cat.train.meshes) and all(s.b is not None for s in cat.train.shafts)
+    if chain and len(rows) == len(names) - 1:
         return CoordinatePlan(tuple(rows), tuple(range(len(rows))), {}, True)
     values = {k: Fraction(v) for k, v in cat.values.items()}
     basis: list[tuple[str, dict[str, Fraction]]] = []   # (pivot inertia, reduced row)

@@ -148,9 +148,11 @@ def train_from_table(data: dict[str, Any], *, source: str = "", options: dict[st
         problems.add("operating.rpm_of", f"{shown(rpm_of)} is the fixed member of the planetary set "
                                          f"{shown(fixed_members(blocks)[rpm_of])}: it does not turn, so it has no "
                                          f"shaft speed (name a member that turns: {', '.join(names_written)})")
-    elif rpm_of is not None and rpm_of not in names_written:
+    elif rpm_of is not None and rpm_of not in names_written and rpm_of not in unbuilt:
+        # (a member of a planetary block that could not be built is not known yet: its block's problems are said)
+        known = ", ".join(names_written) or "none known yet, the planetary block has problems"
         problems.add("operating.rpm_of", f"{shown(rpm_of)} is not an inertia of this train (the member whose shaft "
-                                         f"speed the rpm are of; inertias: {', '.join(names_written)})")
+                                         f"speed the rpm are of; inertias: {known})")
     if connected and not problems:
         kin = analyse(names_written, shafts, meshes, drive.inertia, problems, tuple(blocks))
     if kin is not None:

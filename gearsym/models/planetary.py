@@ -225,7 +225,7 @@ def _angles(r: Reader, teeth, radii):
             size = radii["module"] * (teeth[2] + 2) if radii["module"] else 2 * radii["planet"]
             what = "tip" if radii["module"] else "base"
             if distance <= size:
-                r.fail("angles", f"planets p{i + 1} and p{j + 1} at {float(angles[i]):g} and {float(angles[j]):g} "
+                r.fail("angles", f"planets p{i + 1} and p{j + 1} at {float(vals[i]):g} and {float(vals[j]):g} "
                                  f"degrees overlap: their centres are {distance * 1e3:.6g} mm apart, less than a "
                                  f"planet's {what} diameter {size * 1e3:.6g} mm")
                 ok = False

@@ -121,6 +121,23 @@ def test_phased_errors_and_a_mesh_override_match_newton_euler(tmp_path):
     newton_euler_check(m, ne, sample, trials=40, rng=np.random.default_rng(31))
 
 
+def test_a_set_with_one_planet_matches_newton_euler(tmp_path):
+    """One planet, ring fixed: as many coordinates as a chain's (sun, carrier, planet; sp1, rp1), but the meshes
+    join three bodies, so the set is reduced as every planetary set is (it stopped with an internal KeyError)."""
+    path = tmp_path / "one_planet.toml"
+    path.write_text(resolve("planetary").read_text().replace("planets = 4", "planets = 1"))
+    m = derive(path, dimensional=True)
+    assert [c.symbol.name for c in m.second_order.coordinates] == ["x_sp1", "x_rp1"]
+    ne = planetary_newton_euler(tomllib.loads(path.read_text()))
+
+    def sample(rng):
+        th = {n: rng.normal(scale=6e-4) for n in ne.inertia}
+        return th, {n: rng.normal(scale=0.3) for n in ne.inertia}, rng.uniform(0.0, 2e-3)
+
+    seen = newton_euler_check(m, ne, sample, trials=60, rng=np.random.default_rng(5))
+    assert all(regions == {"drive", "free", "back"} for regions in seen.values()), seen
+
+
 def test_newton_euler_sees_a_wrong_phase(physical):
     """In-phase planets in the reference (all lags 0) against the sequentially phased built-in: told apart."""
     ne = planetary_newton_euler(BUILTIN, lags=([Fraction(0)] * 4, [Fraction(0)] * 4))

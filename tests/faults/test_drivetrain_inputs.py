@@ -35,7 +35,12 @@ CASES = {
                             r"planets p1 and p2 at 0 and 10 degrees overlap: their centres are 15\.25\d* mm apart, "
                             r"less than a planet's tip diameter 107\.5 mm"),
     "same-angle": (edited(PLANETARY, "planets = 4", "angles = [0.0, 90.0, 450.0, 270.0]"),
-                   r"planets p2 and p3 at 90 and 90 degrees overlap: their centres are 0 mm apart"),
+                   r"planets p2 and p3 at 90 and 450 degrees overlap: their centres are 0 mm apart"),   # as written
+    # a block that cannot be built has members not known yet: its own problem is the one line, not also rpm_of's
+    "rpm-of-a-block-with-problems": (edited(edited(PLANETARY, "planets = 4", "angles = [0.0, 10.0, 180.0, 270.0]"),
+                                            "[operating]", '[operating]\nrpm_of = "sun"'),
+                                     r"planets p1 and p2 at 0 and 10 degrees overlap: their centres are 15\.25\d* mm "
+                                     r"apart, less than a planet's tip diameter 107\.5 mm$"),
     "nonfinite-phase": (edited(IDLER, "amplitude = -0.2, phase = 3.141592653589793", "amplitude = -0.2, phase = nan"),
                         r"meshes\.m2\.stiffness\.terms\[0\]\.phase: must be a finite number, not nan"),
     # 1e20 added in doubles to the mesh angle swallowed it: the stiffness term was a constant, the orbit another
