@@ -139,7 +139,8 @@ class TimeSeries:
     y : ndarray
         States, shape ``(n, m)``.
     poincare : ndarray
-        The samples at forcing phase 0 within the record, shape ``(k, n)`` (empty if autonomous).
+        The samples at forcing phase 0 within the record, shape ``(k, n)`` (empty if autonomous): phase 0 of the
+        common period, one sample per common period from the first one after the transient.
     spectrum : Spectrum
     events : Events
         Every switching crossing within the record.
@@ -153,6 +154,10 @@ class TimeSeries:
         The amplitude spectrum of each mesh force (rows as ``forces``), as :attr:`spectrum` is of the states.
     time_unit : str
         The unit of ``t`` and ``period``: empty for the model's own time, ``"s"`` for :meth:`in_seconds`.
+    spectrum_span : float or None
+        What the spectra are over, in the record's counts (reference periods, or model time): the whole record,
+        or with a common period of ``Q > 1`` reference periods its last whole common periods (a record of 40
+        reference periods at ``Q = 25``: the last 25), so that every line is exact.
     """
 
     t: np.ndarray
@@ -168,6 +173,7 @@ class TimeSeries:
     dtes: np.ndarray | None = field(default=None, repr=False)
     force_spectrum: Spectrum | None = field(default=None, repr=False)
     time_unit: str = ""
+    spectrum_span: float | None = None
 
     def in_seconds(self, scales: dict[str, float]) -> "TimeSeries":
         """The record with its time in s and its spectra's frequency in Hz, the mesh forces in N and the DTE in
@@ -249,7 +255,17 @@ def timeseries(system: System, y0=None, *, settings: Settings = Settings(),
     if T is not None:   # counts in reference periods (one mesh period), whatever the common period
         T = system.reference_period
     unit = T if T is not None else 1.0
-    every = ts.samples_per_period * (system.period_multiple or 1)   # the stroboscopic samples: each common period
+    q = (system.period_multiple or 1) if T is not None else 1
+    every = ts.samples_per_period * q   # the stroboscopic samples: each common period
+    # a common period of q reference periods: the Poincare points at its phase 0 (the first one after the
+    # transient), and the spectrum over whole common periods (the last ones of the record), so that its lines are
+    # exact; a record shorter than one common period has none
+    first = (-int(round(ts.transient))) % q * ts.samples_per_period
+    whole = int(round(ts.duration)) // q * q
+    if whole == 0:
+        raise SettingsError(f"duration = {ts.duration:g} reference periods holds no whole common period of "
+                            f"{system.name} ({q} reference periods), so its spectrum has no exact lines; record at "
+                            f"least {q}")
     y = start_state(system, y0)
     t0 = ts.transient * unit
     y = advance(system, y, 0.0, t0, steps=max(1, steps_over(t0, unit / period_steps(system, settings))) if t0 else 1,
@@ -259,14 +275,16 @@ def timeseries(system: System, y0=None, *, settings: Settings = Settings(),
     sim = simulate(system, y, (t0, float(grid[-1])), t_eval=grid, settings=settings)
     if not sim.success:
         raise IntegrationError(sim.message, status=sim.status)
-    spec = amplitude_spectrum(sim.y[:, :-1], unit / ts.samples_per_period, unit_period=T)
-    strobe = sim.y[:, ::every].T.copy() if T is not None else np.empty((0, system.n_state))
+    window = slice(m - whole * ts.samples_per_period, m) if q > 1 else slice(0, m)
+    spec = amplitude_spectrum(sim.y[:, window], unit / ts.samples_per_period, unit_period=T)
+    strobe = sim.y[:, first::every].T.copy() if T is not None else np.empty((0, system.n_state))
     forces = dtes = force_spec = None
     if system.mesh_names:
         forces, dtes, _ = system.mesh_series(sim.t, sim.y)
-        force_spec = amplitude_spectrum(forces[:, :-1], unit / ts.samples_per_period, unit_period=T)
+        force_spec = amplitude_spectrum(forces[:, window], unit / ts.samples_per_period, unit_period=T)
     return TimeSeries(sim.t, sim.y, strobe, spec, sim.events, T, system.state_names, dict(system.params),
-                      tuple(system.mesh_names), forces, dtes, force_spec)
+                      tuple(system.mesh_names), forces, dtes, force_spec,
+                      spectrum_span=float(whole) if q > 1 else float(ts.duration))
 
 
 __all__ = ["Spectrum", "TimeSeries", "TimeSeriesSettings", "amplitude_spectrum", "timeseries"]

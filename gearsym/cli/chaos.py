@@ -289,6 +289,9 @@ def run_timeseries(args) -> int:
         say(f"{model.name}: {len(series.t)} samples over {args.duration:g} "
               f"{'reference periods' if series.period else 'time units'}, {len(series.events)} switching crossings, "
               f"{len(series.poincare)} Poincaré points")
+        if series.spectrum_span is not None and series.spectrum_span < args.duration:
+            say(f"the spectra are over the last {series.spectrum_span:g} reference periods: whole common periods "
+                f"of {system.period_multiple} reference periods, so that their lines are exact")
         say(f"largest spectral lines of {name} ({spec.unit}): "
               + ", ".join(f"{spec.frequency[k]:.4g} ({spec.amplitude[coordinate, k]:.4g})" for k in sorted(peaks)))
         forces = shown.force_spectrum
@@ -325,6 +328,7 @@ def run_timeseries(args) -> int:
             writers.append(lambda: write_result(
                 args.spectrum_out, ["frequency", *system.state_names, *force_columns], lines,
                 meta | {"kind": "amplitude spectrum", "frequency_unit": spec.unit, "mean_removed": True,
+                        "spectrum_span": series.spectrum_span,
                         "window": "rectangular", "column_units": {
                             "frequency": spec.unit, **{s: "model" for s in system.state_names},
                             **{c: force_unit for c in force_columns}}}))

@@ -19,7 +19,7 @@ from scipy.integrate import solve_ivp
 import gearsym
 from gearsym.analysis.gear_quantities import orbit_quantities
 from gearsym.analysis.shooting import forcing_period_of, shoot
-from gearsym.errors import AperiodicForcingError
+from gearsym.errors import AperiodicForcingError, SettingsError
 from gearsym.periods import MAX_COMMON_MULTIPLE, RATIO_ULPS, common_multiple, ratio_fraction
 
 TWO_TONE = Path(__file__).parents[1] / "data" / "ode" / "two_tone_impact.toml"
@@ -165,6 +165,32 @@ def test_the_mesh_quantities_of_two_stage_are_measured_at_the_resolution_of_ever
         assert mesh.regime == "no-impact"
         assert mesh.max_force == pytest.approx(forces[:, j].max(), rel=1e-4)
         assert mesh.min_force == pytest.approx(forces[:, j].min(), rel=1e-4)
+
+
+def test_the_time_series_of_two_stage_has_its_poincare_points_and_spectrum_on_the_common_period(two_stage):
+    # 3 + 12 reference periods at Q = 5: the Poincare points at phase 0 of the common period (15 T; they were at
+    # 3 T and 8 T, its phase 3/5), the spectra over the last 10 (whole common periods: the second mesh's 0.4 is a
+    # line; over all 12 it fell between the lines 5/12 and 4/12 and leaked)
+    from gearsym.analysis.spectra import TimeSeriesSettings, timeseries
+
+    T = two_stage.reference_period
+    series = timeseries(two_stage, settings=gearsym.Settings(steps=64),
+                        ts=TimeSeriesSettings(transient=3, duration=12, samples_per_period=32))
+    at = [k for k, t in enumerate(series.t) if abs(t / (5 * T) - round(t / (5 * T))) < 1e-9]
+    assert [round(series.t[k] / T) for k in at] == [5, 10, 15]
+    np.testing.assert_array_equal(series.poincare, series.y[:, at].T)
+    assert series.spectrum_span == 10
+    force = series.forces[1, -1 - 10 * 32:-1]   # the last 10 periods, by numpy's FFT
+    lines = np.abs(np.fft.rfft(force - force.mean())) * 2 / len(force)
+    frequency = np.fft.rfftfreq(len(force), d=1 / 32)
+    k = int(np.argmin(np.abs(frequency - 0.4)))
+    assert frequency[k] == pytest.approx(0.4, abs=1e-12)
+    j = int(np.argmin(np.abs(series.force_spectrum.frequency - 0.4)))
+    assert series.force_spectrum.frequency[j] == pytest.approx(0.4, abs=1e-12)
+    assert series.force_spectrum.amplitude[1, j] == pytest.approx(lines[k], rel=1e-9)
+    with pytest.raises(SettingsError, match=r"duration = 4 reference periods holds no whole common period of "
+                                            r"two_stage \(5 reference periods\)"):
+        timeseries(two_stage, ts=TimeSeriesSettings(transient=0, duration=4))
 
 
 def test_a_ratio_parameter_change_recomputes_the_common_period(two_stage):
