@@ -141,8 +141,11 @@ def train_from_table(data: dict[str, Any], *, source: str = "", options: dict[st
     raw += [("planetary", m.name, list(m.members)) for b in blocks for m in meshes if m.block == b.name]
     load_names = [ld.inertia for ld in loads or ()]
     names_written = [n for n, _ in inertia_tables] + block_names
+    # an inertia whose own name is refused (told once, at its table) is no missing inertia where it is used
+    refused = {n for n in data.get("inertias", {}) if isinstance(data.get("inertias"), dict)} - {
+        n for n, _ in inertia_tables}
     connected = _check_topology(names_written, raw, drive.inertia if drive else None, load_names,
-                                blocks, problems, unbuilt)
+                                blocks, problems, unbuilt | refused)
     kin, rpm_ratio = None, None
     if rpm_of is not None and rpm_of in fixed_members(blocks):
         problems.add("operating.rpm_of", f"{shown(rpm_of)} is the fixed member of the planetary set "
@@ -290,7 +293,7 @@ def _check_topology(names, elements, drive, loads, blocks, problems: Problems, u
 
     ``elements`` are ``(kind, name, ends)``; an end ``None`` of a shaft is a support (ground).
     """
-    every = names + [el[1] for el in elements if el[0] != "planetary"]
+    every = names + [el[1] for el in elements]   # a planetary block's meshes too: [meshes.sp1] beside its sp1
     every += [n for n in (b.support for b in blocks) if n]
     for dup in sorted({n for n in every if every.count(n) > 1}):
         problems.add("", f"the name {dup!r} is used by more than one element")

@@ -58,6 +58,14 @@ CASES = {
                                     'kind = "cos", amplitude = 0.2, phase = -inf }] }'),
                              r"planetary\[0\]\.sun_mesh\.stiffness\.terms\[0\]\.phase: must be a finite number, "
                              r"not -inf"),
+    # a mesh of the [meshes] table named as one of the block's (it was no error; the derivation then failed
+    # with "nondimensionalisation left physical symbols: L_ref")
+    "mesh-named-as-a-block-mesh": (edited(PLANETARY, "[drive]", '[inertias.X]\nJ = 1e-3\n[meshes.sp1]\na = "carrier"\n'
+                                                                'b = "X"\nra = 0.03\nrb = 0.03\ndamping = 1.0\n'
+                                                                'backlash = 1e-5\nfrequency_ratio = 1.0\n'
+                                                                'stiffness = { form = "harmonic", mean = 1e8 }\n\n'
+                                                                '[drive]'),
+                                   r"the name 'sp1' is used by more than one element$"),
     # a planet in no mesh: an inertia beside the block, or a block without planets
     "planet-outside-block": (edited(PLANETARY, "[drive]", "[inertias.p5]\nJ = 1.3e-3\n\n[drive]"),
                              r"the train is disconnected: p5 cannot be reached from the drive inertia 'sun'"),

@@ -57,6 +57,18 @@ def test_every_problem_on_its_own_line():
     assert len(lines) == 6 and all(line.startswith("  - ") for line in lines[1:])
 
 
+def test_an_inertia_whose_name_is_refused_is_not_also_reported_missing():
+    # 'x; import os' is refused at its table and where the shaft names it; it is no missing inertia ('L' is)
+    with pytest.raises(ModelFileError) as info:
+        load_train(BAD / "injected_name.toml")
+    assert list(info.value.problems) == [
+        "inertias.x; import os: 'x; import os' is not a valid name (use a letter, then letters, digits or '_', at "
+        "most 63 characters)",
+        "shafts.s.b: 'x; import os' is not a valid name (use a letter, then letters, digits or '_', at most 63 "
+        "characters)",
+        "load: names the missing inertia 'L'"]
+
+
 def test_good_file_loads():
     train = load_train(BAD.parent / "good_pair.toml")
     assert [i.name for i in train.inertias] == ["g1", "g2", "L"]
