@@ -16,10 +16,17 @@ def exponent_text(lyap) -> str:
     """``lambda1 = ... +- ... per period (... per unit time)``, as the title line of a map."""
     if lyap is None:
         return ""
+    import math
+
+    def error(value: float) -> str:   # a run of one interval has no error estimate (its blocks need two)
+        return f" ± {value:.4f}" if math.isfinite(value) else ""
+
+    bare = "" if math.isfinite(lyap.error[0]) else \
+        f"; no error estimate: the points span {lyap.duration:g} {lyap.unit}, ask for more points"
     if lyap.exponents_per_period is not None:
-        return (f"$\\lambda_1$ = {lyap.exponents_per_period[0]:.4f} ± {lyap.error_per_period[0]:.4f} per period "
-                f"({lyap.exponents_per_time[0]:.4f} per unit time)")
-    return f"$\\lambda_1$ = {lyap.exponents_per_time[0]:.4f} ± {lyap.error[0]:.4f} per unit time"
+        return (f"$\\lambda_1$ = {lyap.exponents_per_period[0]:.4f}{error(lyap.error_per_period[0])} per period "
+                f"({lyap.exponents_per_time[0]:.4f} per unit time{bare})")
+    return f"$\\lambda_1$ = {lyap.exponents_per_time[0]:.4f}{error(lyap.error[0])} per unit time{bare}"
 
 
 def free_axes(points, pair: tuple[int, int]) -> tuple[int, int]:

@@ -126,3 +126,17 @@ def test_a_surface_the_model_lacks_is_refused():
         poincare(ode("duffing"), section=SurfaceSection("h_x"))
     with pytest.raises(SettingsError, match="the plane normal has 3 entries"):
         poincare(ode("duffing"), section=PlaneSection((1.0, 0.0, 0.0)))
+
+
+def test_an_exponent_over_one_interval_says_it_has_no_error_estimate():
+    # two crossings of x = 0 lie within one forcing period: one renormalisation interval, so no block error; the
+    # line said "± nan"
+    from gearsym.plot.poincare import exponent_text
+
+    s = ode("gate_oscillator")
+    r = poincare(s, shoot(s).state, section=SurfaceSection("h_x"), ps=PoincareSettings(points=2, transient=0))
+    assert r.lyapunov.duration == 1 and math.isnan(r.lyapunov.error[0])
+    text = exponent_text(r.lyapunov)
+    assert "nan" not in text and "±" not in text
+    assert text.endswith(f"; no error estimate: the points span 1 forcing periods, ask for more points)")
+    assert f"{r.lyapunov.exponents_per_period[0]:.4f} per period" in text
