@@ -394,7 +394,9 @@ def _usable(problem: str | None, forced: bool) -> bool:
 def _parameter_vector(library, names, current, changes, check, *, forced: bool) -> dict:
     unknown = [k for k in changes if k not in names]
     if unknown:
-        raise ParameterError([f"'{k}' is not a parameter of this model (parameters: {', '.join(names)})"
+        from gearsym.io.terminal import shown
+
+        raise ParameterError([f"{shown(k)} is not a parameter of this model (parameters: {', '.join(names)})"
                               for k in unknown])
     params = dict(current) | parameter_values(changes)
     missing = [k for k in names if k not in params]

@@ -125,6 +125,9 @@ FAULTS = {
                          ["at these parameters, the model has no forcing period; periodic solutions need a forced model"]),
     "param-unknown": (["resonance", LINEAR, "--range", "0.5", "1.5", "--param", "nosuch"], 2, 1,
                       ["--param 'nosuch' is not a parameter of this model"]),
+    # a --set name of 5000 characters is cut in its line, as every other echoed value is (it was printed whole)
+    "set-name-very-long": ([*PER, "--set", "a" * 5000 + "=1"], 2, 1,
+                           ["'" + "a" * 56 + "... is not a parameter of this model (parameters: omega,"]),
     # output paths, checked before computing
     "out-directory": ([*RES, "--out", "adir"], 2, 1, ["--out 'adir': is a directory"]),
     "out-parent-missing": ([*RES, "--out", "missing/x.csv"], 2, 1, ["the folder 'missing' does not exist"]),
