@@ -89,10 +89,12 @@ def test_a_step_equal_to_the_range_within_rounding_gives_its_two_ends(tmp_path, 
     # 0.06 - 0.05 is 0.009999999999999995 in doubles: the sweep's own rule counts the end within rounding, and the
     # command's check agrees with it (it refused this range, "--step 0.01 is larger than the range 0.01")
     out = tmp_path / "b.csv"
-    assert main(["bifurcation", GATE, "--range", "0.05", "0.06", "--step", "0.01", *QUICK, "--out", str(out)]) == 0, \
+    cheap = ["--transient", "10", "--record", "8", "--max-period", "4", "--lyapunov-periods", "0", "--settle", "0",
+             "--steps", "64"]
+    assert main(["bifurcation", GATE, "--range", "0.05", "0.06", "--step", "0.01", *cheap, "--out", str(out)]) == 0, \
         capsys.readouterr().err
     assert sorted({float(r["omega"]) for r in rows_of(out)}) == pytest.approx([0.05, 0.06], rel=1e-12)
-    assert main(["bifurcation", GATE, "--range", "0.05", "0.06", "--step", "0.0100001", *QUICK]) == 2
+    assert main(["bifurcation", GATE, "--range", "0.05", "0.06", "--step", "0.0100001", *cheap]) == 2
     assert "--step 0.0100001 is larger than the range 0.01" in capsys.readouterr().err
 
 
