@@ -266,7 +266,10 @@ def evaluate(system: System, settings: Settings, plane: PlaneSettings) -> tuple[
     same transient, samples, exponent and motion label as a bifurcation
     diagram's point, without the settle rule.
     """
-    forcing_period_of(system)  # an autonomous model is refused here, not labelled
+    if system.forcing_period is None:
+        forcing_period_of(system)  # an autonomous model is refused here, not labelled
+    # an aperiodic point (a frequency ratio beyond the denominator limit inside the box) is labelled failed with
+    # its reason by sweep_point, as a bifurcation diagram's point is
     ss, cs = _sweep_settings(plane)
     y0 = np.zeros(system.n_state) if plane.start is None else np.array(plane.start, dtype=float)
     point = sweep_point(system, y0, sweep="fixed", value=math.nan, settings=settings, ss=ss, cs=cs)
@@ -277,12 +280,22 @@ def evaluate_lanes(systems: list[System], settings: Settings, plane: PlaneSettin
     """:func:`evaluate` of each system (one compiled model, each at its own parameters), the transients and the
     recorded samples of all of them run in lanes (:func:`gearsym.analysis.lanes.points_in_lanes`: the same
     integrator calls as :func:`evaluate`'s, so the same values), the rest (the exponent, the label) per point."""
-    for system in systems:
-        forcing_period_of(system)
+    periodic = []
+    for k, system in enumerate(systems):
+        if system.forcing_period is None:
+            forcing_period_of(system)   # an autonomous model is refused, not labelled
+        if system.period_multiple is not None:
+            periodic.append(k)
     ss, cs = _sweep_settings(plane)
     y0 = np.zeros(systems[0].n_state) if plane.start is None else np.array(plane.start, dtype=float)
-    return [_value_of(point, plane) for point in points_in_lanes(systems, [y0] * len(systems), settings=settings,
-                                                                 ss=ss, cs=cs)]
+    # an aperiodic point runs in no lane (it has no forcing period to sample at): sweep_point labels it failed
+    out = [_value_of(sweep_point(system, y0, sweep="fixed", value=math.nan, settings=settings, ss=ss, cs=cs), plane)
+           if k not in periodic else None for k, system in enumerate(systems)]
+    if periodic:
+        lanes = points_in_lanes([systems[k] for k in periodic], [y0] * len(periodic), settings=settings, ss=ss, cs=cs)
+        for k, point in zip(periodic, lanes):
+            out[k] = _value_of(point, plane)
+    return out
 
 
 def _sweep_settings(plane: PlaneSettings) -> tuple[SweepSettings, ClassifySettings]:

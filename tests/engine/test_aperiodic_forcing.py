@@ -152,3 +152,22 @@ def test_two_stage_second_mesh_at_an_aperiodic_ratio_is_seen_not_to_repeat():
 def test_two_stage_with_a_whole_ratio_still_repeats():
     s = scenarios.gear("two_stage").with_params(rho_m2=2.0)
     assert forcing_period_of(s) == s.forcing_period
+
+
+def test_a_map_over_a_ratio_labels_its_aperiodic_points_failed_and_goes_on(tmp_path, capsys):
+    """rho_m2 = 0.355 = 71/200 lies beyond the limit inside the box: that point is failed with nan, as a sweep's
+    point is, and the others are computed (the map stopped there with exit 2 and left an empty partial table,
+    which then refused the next run)."""
+    from gearsym.cli.main import main
+    from gearsym.io.tables import read_table
+
+    out = tmp_path / "m.csv"
+    argv = ["map", "two_stage", "--x", "rho_m2", "0.3", "0.41", "3", "--y", "zeta", "0.05", "0.05", "1",
+            "--transient", "2", "--record", "4", "--max-period", "2", "--steps", "32", "--quiet", "--out", str(out)]
+    assert main(argv) == 0, capsys.readouterr().err
+    rows, _ = read_table(out)
+    assert [(float(r["rho_m2"]), r["label"]) for r in rows] == [(0.3, "unresolved"), (0.355, "failed"),
+                                                                 (0.41, "unresolved")]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.csv", "m.json"]
+    with pytest.raises(AperiodicForcingError, match="rho_m2 = 0.355 is beyond the denominator limit 100"):
+        forcing_period_of(scenarios.gear("two_stage").with_params(rho_m2=0.355))
