@@ -19,7 +19,7 @@ import numpy as np
 
 from gearsym.analysis.classify import ClassifySettings
 from gearsym.analysis.sweep import (RECORDING, SweepPoint, SweepSettings, failed_point, periods_per_call,
-                                    point_of_samples, stopped_early)
+                                    point_of_samples, stopped_early, sweep_point)
 from gearsym.analysis.transient import TRANSIENT, Divergent, EarlyStop, bound_problem
 from gearsym.compile.system import System
 from gearsym.engine.integrate import period_steps
@@ -61,6 +61,19 @@ def points_in_lanes(systems: Sequence[System], starts: Sequence, *, settings: Se
     (the exponent, the settle rule, the label) per point. Systems whose forcing periods hold different numbers of
     reference periods (:func:`~gearsym.engine.integrate.period_steps`) run in lanes of their own kind, each on its
     own grid, as the scalar path runs it."""
+    aperiodic = [k for k, system in enumerate(systems) if system.period_multiple is None]
+    if aperiodic:   # no forcing period to sample at (a ratio beyond the denominator limit): no lane, sweep_point's
+        # failed point with the reason, as the scalar path gives
+        points = [None] * len(systems)
+        for k in aperiodic:
+            points[k] = sweep_point(systems[k], starts[k], sweep="fixed", value=math.nan, settings=settings, ss=ss,
+                                    cs=cs)
+        rest = [k for k in range(len(systems)) if points[k] is None]
+        if rest:
+            for k, point in zip(rest, points_in_lanes([systems[k] for k in rest], [starts[k] for k in rest],
+                                                      settings=settings, ss=ss, cs=cs)):
+                points[k] = point
+        return points
     kinds: dict[tuple[int, int], list[int]] = {}
     for k, system in enumerate(systems):
         kinds.setdefault((period_steps(system, settings), periods_per_call(system, settings)), []).append(k)

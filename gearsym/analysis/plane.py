@@ -280,22 +280,13 @@ def evaluate_lanes(systems: list[System], settings: Settings, plane: PlaneSettin
     """:func:`evaluate` of each system (one compiled model, each at its own parameters), the transients and the
     recorded samples of all of them run in lanes (:func:`gearsym.analysis.lanes.points_in_lanes`: the same
     integrator calls as :func:`evaluate`'s, so the same values), the rest (the exponent, the label) per point."""
-    periodic = []
-    for k, system in enumerate(systems):
+    for system in systems:
         if system.forcing_period is None:
-            forcing_period_of(system)   # an autonomous model is refused, not labelled
-        if system.period_multiple is not None:
-            periodic.append(k)
+            forcing_period_of(system)   # an autonomous model is refused, not labelled (an aperiodic point is failed)
     ss, cs = _sweep_settings(plane)
     y0 = np.zeros(systems[0].n_state) if plane.start is None else np.array(plane.start, dtype=float)
-    # an aperiodic point runs in no lane (it has no forcing period to sample at): sweep_point labels it failed
-    out = [_value_of(sweep_point(system, y0, sweep="fixed", value=math.nan, settings=settings, ss=ss, cs=cs), plane)
-           if k not in periodic else None for k, system in enumerate(systems)]
-    if periodic:
-        lanes = points_in_lanes([systems[k] for k in periodic], [y0] * len(periodic), settings=settings, ss=ss, cs=cs)
-        for k, point in zip(periodic, lanes):
-            out[k] = _value_of(point, plane)
-    return out
+    return [_value_of(point, plane) for point in points_in_lanes(systems, [y0] * len(systems), settings=settings,
+                                                                 ss=ss, cs=cs)]
 
 
 def _sweep_settings(plane: PlaneSettings) -> tuple[SweepSettings, ClassifySettings]:

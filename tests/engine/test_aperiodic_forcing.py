@@ -171,3 +171,19 @@ def test_a_map_over_a_ratio_labels_its_aperiodic_points_failed_and_goes_on(tmp_p
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.csv", "m.json"]
     with pytest.raises(AperiodicForcingError, match="rho_m2 = 0.355 is beyond the denominator limit 100"):
         forcing_period_of(scenarios.gear("two_stage").with_params(rho_m2=0.355))
+
+
+def test_a_fixed_start_sweep_in_lanes_labels_an_aperiodic_point_failed_as_the_carried_sweep_does():
+    """In lanes (fixed start, C backend) the aperiodic point was integrated as if its reference period were a
+    forcing period, and its samples at it were labelled as a motion ('unresolved'); it is failed with the
+    reason, as the carried sweep's point (the scalar path) is."""
+    s = scenarios.gear("two_stage")
+    ss = SweepSettings(transient=2, record=4, settle=0, lyapunov_periods=0, progress=False)
+    cheap = gearsym.Settings(steps=32)
+    runs = {mode: bifurcation_diagram(s, param="rho_m2", start=0.3, stop=0.41, step=0.055, settings=cheap, ss=ss,
+                                      fixed_start=mode == "fixed") for mode in ("fixed", "up")}
+    for mode, table in runs.items():
+        (point,) = [p for p in table.points if abs(p.value - 0.355) < 1e-12]
+        assert point.label == "failed", (mode, point.label)
+        assert "rho_m2 = 0.355 is beyond the denominator limit 100" in point.motion.reason
+        assert len(point.samples) == 0
