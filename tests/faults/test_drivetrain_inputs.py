@@ -35,7 +35,12 @@ CASES = {
                             r"planets p1 and p2 at 0 and 10 degrees overlap: their centres are 15\.25\d* mm apart, "
                             r"less than a planet's tip diameter 107\.5 mm"),
     "same-angle": (edited(PLANETARY, "planets = 4", "angles = [0.0, 90.0, 450.0, 270.0]"),
-                   r"planets p2 and p3 at 90 and 90 degrees overlap: their centres are 0 mm apart"),
+                   r"planets p2 and p3 at 90 and 450 degrees overlap: their centres are 0 mm apart"),   # as written
+    # a block that cannot be built has members not known yet: its own problem is the one line, not also rpm_of's
+    "rpm-of-a-block-with-problems": (edited(edited(PLANETARY, "planets = 4", "angles = [0.0, 10.0, 180.0, 270.0]"),
+                                            "[operating]", '[operating]\nrpm_of = "sun"'),
+                                     r"planets p1 and p2 at 0 and 10 degrees overlap: their centres are 15\.25\d* mm "
+                                     r"apart, less than a planet's tip diameter 107\.5 mm$"),
     "nonfinite-phase": (edited(IDLER, "amplitude = -0.2, phase = 3.141592653589793", "amplitude = -0.2, phase = nan"),
                         r"meshes\.m2\.stiffness\.terms\[0\]\.phase: must be a finite number, not nan"),
     # 1e20 added in doubles to the mesh angle swallowed it: the stiffness term was a constant, the orbit another
@@ -53,6 +58,14 @@ CASES = {
                                     'kind = "cos", amplitude = 0.2, phase = -inf }] }'),
                              r"planetary\[0\]\.sun_mesh\.stiffness\.terms\[0\]\.phase: must be a finite number, "
                              r"not -inf"),
+    # a mesh of the [meshes] table named as one of the block's (it was no error; the derivation then failed
+    # with "nondimensionalisation left physical symbols: L_ref")
+    "mesh-named-as-a-block-mesh": (edited(PLANETARY, "[drive]", '[inertias.X]\nJ = 1e-3\n[meshes.sp1]\na = "carrier"\n'
+                                                                'b = "X"\nra = 0.03\nrb = 0.03\ndamping = 1.0\n'
+                                                                'backlash = 1e-5\nfrequency_ratio = 1.0\n'
+                                                                'stiffness = { form = "harmonic", mean = 1e8 }\n\n'
+                                                                '[drive]'),
+                                   r"the name 'sp1' is used by more than one element$"),
     # a planet in no mesh: an inertia beside the block, or a block without planets
     "planet-outside-block": (edited(PLANETARY, "[drive]", "[inertias.p5]\nJ = 1.3e-3\n\n[drive]"),
                              r"the train is disconnected: p5 cannot be reached from the drive inertia 'sun'"),
