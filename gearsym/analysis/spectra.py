@@ -19,10 +19,9 @@ import numpy as np
 from gearsym.analysis.lyapunov import advance, start_state
 from gearsym.compile.inputs import real_problem
 from gearsym.compile.system import System
-from gearsym.engine.integrate import period_steps
 from gearsym.engine.arguments import real_array, require_system
 from gearsym.engine.settings import Settings, check_fields, check_types
-from gearsym.engine.simulate import Events, simulate, steps_over
+from gearsym.engine.simulate import Events, simulate, step_size, steps_over
 from gearsym.errors import IntegrationError, ParameterError, SettingsError
 
 
@@ -268,7 +267,8 @@ def timeseries(system: System, y0=None, *, settings: Settings = Settings(),
                             f"least {q}")
     y = start_state(system, y0)
     t0 = ts.transient * unit
-    y = advance(system, y, 0.0, t0, steps=max(1, steps_over(t0, unit / period_steps(system, settings))) if t0 else 1,
+    # the transient at the record's step (simulate's: settings.steps per reference period, whatever Q is)
+    y = advance(system, y, 0.0, t0, steps=max(1, steps_over(t0, step_size(system, settings))) if t0 else 1,
                 settings=settings)
     m = int(round(ts.duration * ts.samples_per_period))
     grid = t0 + (unit / ts.samples_per_period) * np.arange(m + 1)

@@ -193,6 +193,21 @@ def test_the_time_series_of_two_stage_has_its_poincare_points_and_spectrum_on_th
         timeseries(two_stage, ts=TimeSeriesSettings(transient=0, duration=4))
 
 
+def test_the_transient_of_a_time_series_runs_at_the_resolution_of_its_record(two_stage):
+    # settings.steps per reference period, as simulate (the record) takes them, whatever Q is: the record's first
+    # state is simulate's state after the transient; the transient had Q = 5 times finer steps before
+    from gearsym.analysis.lyapunov import start_state
+    from gearsym.analysis.spectra import TimeSeriesSettings, timeseries
+
+    T, coarse = two_stage.reference_period, gearsym.Settings(steps=64)
+    series = timeseries(two_stage, settings=coarse, ts=TimeSeriesSettings(transient=3, duration=5))
+    y0 = start_state(two_stage, None)
+    after = gearsym.simulate(two_stage, y0, (0.0, 3 * T), settings=coarse).y[:, -1]
+    finer = gearsym.simulate(two_stage, y0, (0.0, 3 * T), settings=gearsym.Settings(steps=5 * 64)).y[:, -1]
+    np.testing.assert_allclose(series.y[:, 0], after, rtol=0, atol=1e-12)
+    assert np.max(np.abs(after - finer)) > 1e-9   # the two resolutions are told apart
+
+
 def test_a_ratio_parameter_change_recomputes_the_common_period(two_stage):
     assert two_stage.with_params(rho_m2=1.5).period_multiple == 2
     assert two_stage.with_params(rho_m2=2.0).period_multiple == 1
