@@ -52,8 +52,9 @@ def paper_section(paper: Paper, out: Path, *, figures_dir: Path, link_base: Path
     results = results_of(paper, out, grid)
     lines = [f"## {paper.citation}", "", paper.summary, "",
              f"**Grid:** `{grid}`. **Measured time:** {record['seconds'] / 60:.1f} minutes of computation on "
-             f"{_workers(record)} worker(s), summed over the runs of this grid that computed its jobs (a job shared with "
-             f"the other grid and already cached there is not counted again). "
+             f"{_workers(record)} worker(s), summed over the runs of this grid that computed its jobs, since the last run "
+             f"that found none of them cached (a job shared with the other grid and already cached there is not "
+             f"counted again). "
              f"{'All jobs complete.' if record['complete'] else '**Not all jobs ran**: rows that need them say ' + chr(34) + 'not computed' + chr(34) + '.'}",
              "", f"**Convention options:** {paper.conventions}", "",
              f"Regenerate everything below with `{command(paper, grid)}` (add `--out DIR`; `--doc` writes this page).",

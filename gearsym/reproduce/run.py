@@ -35,6 +35,8 @@ def run_paper(paper: Paper, out: Path, *, grid: str, figures: tuple[int, ...] | 
     started = time.perf_counter()
     record_path = out / f"{paper.key}-run.json"
     previous = _read(record_path)
+    if not any(is_done(out, j) for j in paper.jobs(grid).values()):   # no result of the earlier runs is left:
+        previous = {}                                                  # their time is no cost of these results
     spent = previous.get("seconds", 0.0) if previous.get("grid") == grid else 0.0
     done = 0
     try:

@@ -222,6 +222,7 @@ def test_the_report_in_docs_keeps_its_links(tmp_path):
 def test_the_measured_time_names_every_worker_count_it_sums(tmp_path, monkeypatch):
     """A run on 2 workers, then one on 1 worker: the summed time is not "on 1 worker(s)"."""
     import gearsym.engine.executor as executor
+    import gearsym.reproduce.run as run_module
     from gearsym.reproduce import paper
     from gearsym.reproduce.report import paper_section
     from gearsym.reproduce.run import run_paper
@@ -237,14 +238,39 @@ def test_the_measured_time_names_every_worker_count_it_sums(tmp_path, monkeypatc
 
     monkeypatch.setattr(executor, "Executor", OneJob)
     the_paper = paper("aihara2022")
+    earlier = next(j for j in the_paper.jobs("quick").values() if j.id not in the_paper.jobs("quick", (3,)))
+    monkeypatch.setattr(run_module, "is_done", lambda out, job: job.id == earlier.id)   # a result of the first run
     record = tmp_path / "aihara2022-run.json"
     record.write_text(json.dumps({"paper": "aihara2022", "grid": "quick", "workers": 2, "jobs": 14,
                                   "computed": 13, "seconds": 600.0, "complete": False}), encoding="utf-8")
     got = run_paper(the_paper, tmp_path, grid="quick", figures=(3,), workers=1, progress=lambda line: None)
+    monkeypatch.undo()   # the report reads only what is there
     assert got["workers_runs"] == [1, 2]
     assert got["seconds"] >= 600.0
     text = "\n".join(paper_section(the_paper, tmp_path, figures_dir=tmp_path / "f", link_base=tmp_path))
     assert "of computation on 1 and 2 worker(s)" in text
+
+
+def test_a_run_that_finds_none_of_its_grid_cached_counts_its_time_afresh(tmp_path, monkeypatch):
+    """The earlier runs' results are gone (a changed model recomputes every job): their time is no cost of these."""
+    import gearsym.engine.executor as executor
+    from gearsym.reproduce import paper
+    from gearsym.reproduce.run import run_paper
+
+    class OneJob:
+        def __init__(self, *, workers):
+            pass
+
+        def map(self, fn, tasks):
+            yield tasks[0][0].id
+
+    monkeypatch.setattr(executor, "Executor", OneJob)
+    record = tmp_path / "aihara2022-run.json"
+    record.write_text(json.dumps({"paper": "aihara2022", "grid": "quick", "workers": 2, "jobs": 14,
+                                  "computed": 14, "seconds": 600.0, "complete": True}), encoding="utf-8")
+    got = run_paper(paper("aihara2022"), tmp_path, grid="quick", figures=(3,), workers=1, progress=lambda line: None)
+    assert got["workers_runs"] == [1]
+    assert got["seconds"] < 60.0
 
 
 def test_doc_refuses_a_folder_that_is_not_the_gearsym_repository(tmp_path, monkeypatch, capsys):
