@@ -350,7 +350,7 @@ NOTES = """**Where the numbers do not reproduce, and our best explanation.**
   depends on the lost details of the equations (the error's phase and where it enters). The convention study
   below shows whether any nearby reading moves it.
 * **One-shaft chaos at omega = 1.32 (rho = 0.0504).** Our one-shaft model is chaotic in a narrower band below
-  (about 1.22-1.26, Fig. 7's second map) and has a period-4 orbit at 1.32; the attractor is narrow as the paper
+  (about 1.23-1.26, Fig. 7's second map) and has a period-4 orbit at 1.32; the attractor is narrow as the paper
   says, but it sits at a lower frequency, like the whole period-doubling cascade.
 * **The both-shaft peak at omega = 0.263.** With equal shafts (ks1 = ks2, I_D = I_L) the antisymmetric shaft
   mode does not couple to the mesh and cannot be excited (models.md section 4), so no peak appears there.
