@@ -61,7 +61,6 @@ def _values(system: System, param: str, start, stop, step, sweep) -> np.ndarray:
     return values
 
 
-
 @dataclass(frozen=True)
 class _Task:
     """One fixed-start point, picklable: the system (or a picklable ``source()`` that rebuilds it) and the value."""

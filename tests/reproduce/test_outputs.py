@@ -219,6 +219,16 @@ def test_the_report_in_docs_keeps_its_links(tmp_path):
     assert "[models.md](models.md#why-the-built-in-defaults-are-what-they-are)" in text
 
 
+class OneJob:
+    """An executor that reports the first job done without computing it (only the run record matters)."""
+
+    def __init__(self, *, workers):
+        pass
+
+    def map(self, fn, tasks):
+        yield tasks[0][0].id
+
+
 def test_the_measured_time_names_every_worker_count_it_sums(tmp_path, monkeypatch):
     """A run on 2 workers, then one on 1 worker: the summed time is not "on 1 worker(s)"."""
     import gearsym.engine.executor as executor
@@ -226,15 +236,6 @@ def test_the_measured_time_names_every_worker_count_it_sums(tmp_path, monkeypatc
     from gearsym.reproduce import paper
     from gearsym.reproduce.report import paper_section
     from gearsym.reproduce.run import run_paper
-
-    class OneJob:
-        """Reports the first job done without computing it (only the run record matters here)."""
-
-        def __init__(self, *, workers):
-            pass
-
-        def map(self, fn, tasks):
-            yield tasks[0][0].id
 
     monkeypatch.setattr(executor, "Executor", OneJob)
     the_paper = paper("aihara2022")
@@ -256,13 +257,6 @@ def test_a_run_that_finds_none_of_its_grid_cached_counts_its_time_afresh(tmp_pat
     import gearsym.engine.executor as executor
     from gearsym.reproduce import paper
     from gearsym.reproduce.run import run_paper
-
-    class OneJob:
-        def __init__(self, *, workers):
-            pass
-
-        def map(self, fn, tasks):
-            yield tasks[0][0].id
 
     monkeypatch.setattr(executor, "Executor", OneJob)
     record = tmp_path / "aihara2022-run.json"
