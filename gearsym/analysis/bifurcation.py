@@ -86,15 +86,20 @@ def _system_of(source) -> System:
     return _SYSTEMS[source]
 
 
+def _parameter_failed(system: System, sweep: str, value: float, err: ParameterError) -> SweepPoint:
+    """The failed point of a value the model refuses (a parameter out of its domain), with the reason."""
+    n = system.n_state
+    return SweepPoint(sweep, value, Motion("failed", 0, f"parameter: {err}"), np.empty((0, n)), math.nan, math.nan,
+                      math.nan, np.full(n, math.nan))
+
+
 def fixed_start_task(task: _Task) -> SweepPoint:
     """The module-level task of fixed-start mode (run in a worker process by the executor)."""
     system = _system_of(task.source).with_params(**dict(task.params))
     try:
         at = system.with_params(**{task.param: task.value})
     except ParameterError as err:
-        n = system.n_state
-        return SweepPoint("fixed", task.value, Motion("failed", 0, f"parameter: {err}"), np.empty((0, n)), math.nan,
-                          math.nan, math.nan, np.full(n, math.nan))
+        return _parameter_failed(system, "fixed", task.value, err)
     return sweep_point(at, np.array(task.y0), sweep="fixed", value=task.value, settings=task.settings, ss=task.ss,
                        cs=task.cs)
 
@@ -284,9 +289,7 @@ def bifurcation_diagram(system: System, *, param: str = "omega", start: float, s
                         try:
                             at = system.with_params(**{param: float(v)})
                         except ParameterError as err:
-                            point = SweepPoint(name, float(v), Motion("failed", 0, f"parameter: {err}"),
-                                               np.empty((0, system.n_state)), math.nan, math.nan, math.nan,
-                                               np.full(system.n_state, math.nan))
+                            point = _parameter_failed(system, name, float(v), err)
                         else:
                             point = sweep_point(at, y, sweep=name, value=float(v), settings=settings, ss=ss, cs=cs)
                         done.append(point)

@@ -61,27 +61,21 @@ def points_in_lanes(systems: Sequence[System], starts: Sequence, *, settings: Se
     (the exponent, the settle rule, the label) per point. Systems whose forcing periods hold different numbers of
     reference periods (:func:`~gearsym.engine.integrate.period_steps`) run in lanes of their own kind, each on its
     own grid, as the scalar path runs it."""
-    aperiodic = [k for k, system in enumerate(systems) if system.period_multiple is None]
-    if aperiodic:   # no forcing period to sample at (a ratio beyond the denominator limit): no lane, sweep_point's
-        # failed point with the reason, as the scalar path gives
-        points = [None] * len(systems)
-        for k in aperiodic:
-            points[k] = sweep_point(systems[k], starts[k], sweep="fixed", value=math.nan, settings=settings, ss=ss,
-                                    cs=cs)
-        rest = [k for k in range(len(systems)) if points[k] is None]
-        if rest:
-            for k, point in zip(rest, points_in_lanes([systems[k] for k in rest], [starts[k] for k in rest],
-                                                      settings=settings, ss=ss, cs=cs)):
-                points[k] = point
-        return points
-    kinds: dict[tuple[int, int], list[int]] = {}
+    # one group per kind of grid; an aperiodic system (a ratio beyond the denominator limit) has no forcing period
+    # to sample at: no lane, sweep_point's failed point with the reason, as the scalar path gives
+    kinds: dict[tuple[int, int] | None, list[int]] = {}
     for k, system in enumerate(systems):
-        kinds.setdefault((period_steps(system, settings), periods_per_call(system, settings)), []).append(k)
-    if len(kinds) > 1:
+        kind = None if system.period_multiple is None else (period_steps(system, settings),
+                                                              periods_per_call(system, settings))
+        kinds.setdefault(kind, []).append(k)
+    if len(kinds) > 1 or None in kinds:
         points: list = [None] * len(systems)
-        for group in kinds.values():
-            for k, point in zip(group, points_in_lanes([systems[k] for k in group], [starts[k] for k in group],
-                                                       settings=settings, ss=ss, cs=cs)):
+        for kind, group in kinds.items():
+            got = ([sweep_point(systems[k], starts[k], sweep="fixed", value=math.nan, settings=settings, ss=ss, cs=cs)
+                    for k in group] if kind is None else
+                   points_in_lanes([systems[k] for k in group], [starts[k] for k in group], settings=settings, ss=ss,
+                                   cs=cs))
+            for k, point in zip(group, got):
                 points[k] = point
         return points
     per = periods_per_call(systems[0], settings)

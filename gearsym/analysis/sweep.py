@@ -280,6 +280,14 @@ def _record(system, y, count, settings, bound) -> np.ndarray:
                    keep=True, what=RECORDING)[1]
 
 
+def _settled(system, y, count: int, settings: Settings, bound: float, *, ss: SweepSettings,
+             cs: ClassifySettings) -> tuple[np.ndarray, int, np.ndarray]:
+    """``(state, periods run, record)``: :func:`_transient` of ``count`` periods, then ``ss.record`` recorded
+    periods unless the transient stopped early (its window is the record)."""
+    y, used, samples = _transient(system, y, count, settings, bound, ss=ss, cs=cs)
+    return y, used, _record(system, y, ss.record, settings, bound) if samples is None else samples
+
+
 def _exponent_of_orbit(system, y, n, T, settings) -> float:
     """``log |mu_max| / (n T)`` from the monodromy over ``n`` periods from ``y`` (a point of the orbit)."""
     M = periodic_flow(system, y, 0.0, n * T, steps=n * period_steps(system, settings), settings=settings,
@@ -324,10 +332,8 @@ def sweep_point(system: System, y0, *, sweep: str, value: float, settings: Setti
     except AperiodicForcingError as err:
         return SweepPoint(sweep, value, Motion("failed", 0, str(err)), empty, nan, nan, T, np.full(n, nan))
     try:
-        y, used, samples = _transient(system, np.array(y0, dtype=float), ss.transient, settings, ss.bound, ss=ss,
-                                      cs=cs)
-        if samples is None:
-            samples = _record(system, y, ss.record, settings, ss.bound)
+        y, used, samples = _settled(system, np.array(y0, dtype=float), ss.transient, settings, ss.bound, ss=ss,
+                                    cs=cs)
     except (Divergent, IntegrationError) as why:
         return failed_point(system, why, sweep=sweep, value=value)
     return stopped_early(point_of_samples(system, samples, sweep=sweep, value=value, settings=settings, ss=ss,
@@ -356,9 +362,7 @@ def point_of_samples(system: System, samples: np.ndarray, *, sweep: str, value: 
         while motion.label in SETTLING and extra < ss.settle:
             # neither periodic nor chaotic: integrate on, doubling, until a period shows or settle is spent
             step = min(chunk, ss.settle - extra)
-            y, used, samples = _transient(system, y, step, settings, ss.bound, ss=ss, cs=cs)
-            if samples is None:
-                samples = _record(system, y, ss.record, settings, ss.bound)
+            y, used, samples = _settled(system, y, step, settings, ss.bound, ss=ss, cs=cs)
             y = samples[-1]
             extra += used
             chunk *= 2

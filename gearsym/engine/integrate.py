@@ -197,9 +197,7 @@ def flow(system: System, y0, t0: float, t1: float, *, steps: int, settings: Sett
         raise SettingsError(f"recording {rows} grid points of {n} states needs "
                             f"{rows * n * 8 / 2**30:.1f} GiB; record fewer steps "
                             f"(at most {MAX_RECORD_BYTES // 2**30} GiB)")
-    options = {Opt.MODE: settings.events == "paper", Opt.SALTATION: settings.saltation, Opt.RTOL: settings.rtol,
-               Opt.ATOL: settings.atol, Opt.EVENTS_PER_STEP: settings.max_events_per_step,
-               Opt.GRAZING: settings.grazing_tol, Opt.RENORM: renorm, Opt.RECORD_EVERY: every if record else 1}
+    options = run_options(settings, renorm, every if record else 1)
     rec = np.empty((rows, n)) if record else None
     elog = np.empty((log_events, 3 + n)) if log_events else None
     logs = np.empty((steps // renorm, n)) if renorm else None
@@ -250,6 +248,14 @@ def _tangent(tangent, n: int, variational: bool) -> np.ndarray | None:
     if phi is None or phi.shape != (n, n) or not np.all(np.isfinite(phi)):
         raise SettingsError(f"tangent must be {n} x {n} finite numbers (Phi at t0)")
     return np.ascontiguousarray(phi)
+
+
+def run_options(settings: Settings, renorm: int, every: int) -> dict[Opt, float]:
+    """The ``opt[]`` slots of a call with ``settings``, ``renorm`` grid steps per renormalisation (0: none) and a
+    record of every ``every``-th grid point (shared by :func:`flow` and the lanes)."""
+    return {Opt.MODE: settings.events == "paper", Opt.SALTATION: settings.saltation, Opt.RTOL: settings.rtol,
+            Opt.ATOL: settings.atol, Opt.EVENTS_PER_STEP: settings.max_events_per_step,
+            Opt.GRAZING: settings.grazing_tol, Opt.RENORM: renorm, Opt.RECORD_EVERY: every}
 
 
 def record_stride(record_every, steps: int) -> int:

@@ -19,10 +19,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from gearsym.abi import Info, Opt
+from gearsym.abi import Info
 from gearsym.compile.system import System
 from gearsym.engine.integrate import (MAX_RECORD_BYTES, Flow, _checked, _raise_for, _renormalise, _tangent,
-                                      piece_steps, record_stride)
+                                      piece_steps, record_stride, run_options)
 from gearsym.engine.nonfinite import check_tangent
 from gearsym.engine.settings import Settings
 from gearsym.errors import IntegrationError, SettingsError
@@ -90,9 +90,7 @@ def lane_flows(systems: Sequence[System], starts: Sequence, spans: Sequence[tupl
     if record and count * rows * n * 8 > MAX_RECORD_BYTES:
         raise SettingsError(f"recording {rows} grid points of {n} states in {count} lanes needs "
                             f"{count * rows * n * 8 / 2**30:.1f} GiB; record fewer steps or lanes")
-    options = {Opt.MODE: settings.events == "paper", Opt.SALTATION: settings.saltation, Opt.RTOL: settings.rtol,
-               Opt.ATOL: settings.atol, Opt.EVENTS_PER_STEP: settings.max_events_per_step,
-               Opt.GRAZING: settings.grazing_tol, Opt.RENORM: renorm, Opt.RECORD_EVERY: every if record else 1}
+    options = run_options(settings, renorm, every if record else 1)
     rec = np.empty((count, rows, n)) if record else None
     logs = np.empty((count, steps // renorm, n)) if renorm else None
     side = np.zeros((count, max(len(first.switching_names), 1)), dtype=np.intc)

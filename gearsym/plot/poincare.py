@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -16,7 +17,6 @@ def exponent_text(lyap) -> str:
     """``lambda1 = ... +- ... per period (... per unit time)``, as the title line of a map."""
     if lyap is None:
         return ""
-    import math
 
     def error(value: float) -> str:   # a run of one interval has no error estimate (its blocks need two)
         return f" ± {value:.4f}" if math.isfinite(value) else ""
