@@ -6,8 +6,6 @@ saves the points it finished, and a fixed-start diagram writes and resumes a par
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 from gearsym.cli import options as o
 from gearsym.cli import validate as v
 from gearsym.cli.chaos import ModelRef, _build, _common, _finish, _settings
@@ -78,10 +76,9 @@ def run_bifurcation(args) -> int:
     model, system, coordinate = _build(args, forced=True, param=args.param, ends=args.range)
     scales = system.physical_scales() if args.units == "physical" else None   # refused before the work
     settings = _settings(args)
-    ss = SweepSettings(progress=not args.quiet, **o.given(args, "transient", "record", "lyapunov_periods", "settle"))
+    ss = SweepSettings(progress=not args.quiet, stop_early=not args.full_transient,
+                       **o.given(args, "transient", "record", "lyapunov_periods", "settle"))
     cs = ClassifySettings(period_tol=args.period_tol, max_period=args.max_period)
-    if args.full_transient:
-        ss = replace(ss, stop_early=False)
     sweep = args.sweep or "up"
     executor = Executor(workers=args.workers)
     source = ModelRef(args.model, tuple(sorted((args.option or {}).items())), system.backend)
