@@ -1352,22 +1352,14 @@ int gs_rk4_lanes(const gs_model *m, int lanes, const double *t0, const double *t
     const size_t n = (size_t)m->n_state, ns = m->n_switching > 0 ? (size_t)m->n_switching : 1;
     const size_t n_logs = renorm ? (size_t)(nsteps / renorm) : 0;
     const size_t rec_rows = (size_t)(nsteps / gs_opt_steps(opt[GS_OPT_RECORD_EVERY], 1)) + 1;   /* per lane */
-    int failed = 0;
+    int failed = 0, alone = 0;   /* alone: the first lane that runs through gs_rk4 by itself (below) */
 #ifdef GS_GLIDE
     if (!Phi && !(opt[GS_OPT_PLAIN] != 0.0)) {   /* state only: blocks of GS_LW lanes in lockstep */
         for (int a = 0; a < lanes; a += GS_LW) {
             gs_run runs[GS_LW], *R[GS_LW];
             const int count = lanes - a < GS_LW ? lanes - a : GS_LW;
-            if (count <= GS_LANES_ALONE) {   /* too few to fill the block: each its own gs_rk4, as below */
-                for (int j = 0; j < count; ++j) {
-                    const size_t L = (size_t)(a + j);
-                    failed += gs_rk4(m, t0[L], t1[L], nsteps, y + L * n, p + L * (size_t)p_stride, NULL,
-                                     rec ? rec + L * rec_rows * n : NULL, NULL,
-                                     elog ? elog + L * (size_t)elog_cap * (3 + n) : NULL, elog_cap, side + L * ns,
-                                     opt, info + L * GS_N_INFO) != GS_OK;
-                }
-                continue;
-            }
+            if (count <= GS_LANES_ALONE)   /* too few to fill the block (the call's last): each its own gs_rk4 */
+                break;
             for (int j = 0; j < count; ++j) {
                 const size_t L = (size_t)(a + j);
                 R[j] = &runs[j];
@@ -1381,11 +1373,11 @@ int gs_rk4_lanes(const gs_model *m, int lanes, const double *t0, const double *t
                 if (R[j]->open) gs_rk4_end(R[j]);
                 failed += info[(size_t)(a + j) * GS_N_INFO + GS_INFO_STATUS] != GS_OK;
             }
+            alone = a + count;
         }
-        return failed;
     }
 #endif
-    for (int l = 0; l < lanes; ++l) {
+    for (int l = alone; l < lanes; ++l) {
         const size_t L = (size_t)l;
         int status = gs_rk4(m, t0[l], t1[l], nsteps, y + L * n, p + L * (size_t)p_stride,
                             Phi ? Phi + L * n * n : NULL, rec ? rec + L * rec_rows * n : NULL,
