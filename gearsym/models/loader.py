@@ -142,8 +142,8 @@ def train_from_table(data: dict[str, Any], *, source: str = "", options: dict[st
     load_names = [ld.inertia for ld in loads or ()]
     names_written = [n for n, _ in inertia_tables] + block_names
     # an inertia whose own name is refused (told once, at its table) is no missing inertia where it is used
-    refused = {n for n in data.get("inertias", {}) if isinstance(data.get("inertias"), dict)} - {
-        n for n, _ in inertia_tables}
+    written = data.get("inertias")
+    refused = (set(written) if isinstance(written, dict) else set()) - {n for n, _ in inertia_tables}
     connected = _check_topology(names_written, raw, drive.inertia if drive else None, load_names,
                                 blocks, problems, unbuilt | refused)
     kin, rpm_ratio = None, None
